@@ -1,0 +1,5 @@
+import sys
+
+from cdplan.cli import main
+
+sys.exit(main())

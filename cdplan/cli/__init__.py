@@ -1,0 +1,53 @@
+"""The ``cdplan`` command. Each subcommand lives in its own module ``cdplan.cli._<name>``.
+
+A subcommand module defines ``register(subparsers)`` (argparse only, imports nothing heavy at
+module level) and ``run(args) -> int``; heavy layers (torch, gymnasium, pymavlink, viser) are
+imported inside ``run`` so ``cdplan --help`` stays fast and works with any subset of extras.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from .._version import __version__
+
+#: subcommand name -> module; add a line here when adding a subcommand.
+COMMANDS: dict[str, str] = {
+    "sim": "cdplan.cli._sim",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cdplan",
+        description="Causal-deconfounded deep-RL motion planner: simulate, train, export, "
+        "evaluate, fly (MAVLink) and view.",
+    )
+    parser.add_argument("--version", action="version", version=f"cdplan {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, module in COMMANDS.items():
+        importlib.import_module(module).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    module = importlib.import_module(COMMANDS[args.command])
+    try:
+        return int(module.run(args) or 0)
+    except ValueError as exc:  # bad user input: a clear message, no traceback
+        print(f"cdplan {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"cdplan {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

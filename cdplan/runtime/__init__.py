@@ -1,0 +1,12 @@
+"""The runtime layer: numpy + onnxruntime only. Nothing here imports the simulator or torch."""
+
+from ._actions import N_ACTIONS as N_ACTIONS
+from ._actions import action_set as action_set
+from ._history import HistoryBuffer as HistoryBuffer
+from ._observation import OBSERVATION_FIELDS as OBSERVATION_FIELDS
+from ._observation import OBSERVATION_KEYS as OBSERVATION_KEYS
+from ._observation import Observation as Observation
+from ._observation import as_observation as as_observation
+from ._spec import STATE_VARIANTS as STATE_VARIANTS
+from ._spec import StateSpec as StateSpec
+from ._spec import state_spec as state_spec

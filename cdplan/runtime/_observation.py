@@ -1,0 +1,191 @@
+"""The observation contract: what ``Planner.step`` takes and what the simulator returns.
+
+One observation describes one tick of one robot (DESIGN.md section 3). World frame, metres,
+seconds, m/s.
+
+==============  ===========  =======  ==================================================
+field           shape        dtype    meaning
+==============  ===========  =======  ==================================================
+robot_pos       (2,)         float    robot position (m)
+robot_vel       (2,)         float    robot velocity over the last tick (m/s)
+goal            (2,)         float    goal position (m)
+v_pref          () or (1,)   float    preferred speed (m/s), >= 0
+radius          () or (1,)   float    robot radius (m), >= 0
+obstacles       (n, 5)       float    rows of px, py (m), vx, vy (m/s), radius (m); n >= 0
+obstacle_mask   (n,)         bool/int optional; 1 = real row, 0 = padding (gymnasium layout)
+==============  ===========  =======  ==================================================
+
+Two layouts are accepted anywhere an observation is taken:
+
+* an :class:`Observation` (obstacles a plain ``(n, 5)`` array, n = 0 for open space);
+* a mapping with the keys above, as the gymnasium env returns it: obstacles padded to a
+  maximum count, ``obstacle_mask`` marking the real rows (:data:`OBSERVATION_KEYS`).
+
+Invalid input raises ``ValueError`` naming the field, what was expected and what came.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+OBSTACLE_COLUMNS = ("px", "py", "vx", "vy", "radius")
+OBSTACLE_DIM = len(OBSTACLE_COLUMNS)
+
+#: Keys of the mapping layout (the gymnasium observation), in order.
+OBSERVATION_KEYS = (
+    "robot_pos",
+    "robot_vel",
+    "goal",
+    "v_pref",
+    "radius",
+    "obstacles",
+    "obstacle_mask",
+)
+
+#: Field name -> (shape, unit, description); the documentation of the contract as data.
+OBSERVATION_FIELDS: dict[str, tuple[tuple[int | str, ...], str, str]] = {
+    "robot_pos": ((2,), "m", "robot position, world frame"),
+    "robot_vel": ((2,), "m/s", "robot velocity over the last tick, world frame"),
+    "goal": ((2,), "m", "goal position, world frame"),
+    "v_pref": ((1,), "m/s", "preferred speed, >= 0"),
+    "radius": ((1,), "m", "robot radius, >= 0"),
+    "obstacles": (("n", OBSTACLE_DIM), "m, m/s", "px, py, vx, vy, radius per obstacle"),
+    "obstacle_mask": (("n",), "-", "1 for a real obstacle row, 0 for padding"),
+}
+
+
+def _vec2(name: str, value: Any) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected 2 numbers, got {value!r}") from exc
+    if arr.shape != (2,):
+        raise ValueError(f"{name}: expected shape (2,), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected finite values, got {arr.tolist()} (NaN or inf)")
+    return arr
+
+
+def _nonneg_scalar(name: str, value: Any) -> float:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected a number, got {value!r}") from exc
+    if arr.size != 1 or arr.ndim > 1:
+        raise ValueError(f"{name}: expected a scalar or shape (1,), got shape {arr.shape}")
+    x = float(arr.reshape(()))
+    if not np.isfinite(x):
+        raise ValueError(f"{name}: expected a finite number, got {x}")
+    if x < 0:
+        raise ValueError(f"{name}: expected a value >= 0, got {x}")
+    return x
+
+
+def _obstacles(value: Any, mask: Any = None) -> np.ndarray:
+    if value is None:
+        return np.zeros((0, OBSTACLE_DIM), dtype=np.float64)
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"obstacles: expected an (n, 5) array of numbers, got {value!r}") from exc
+    if arr.ndim == 1 and arr.size == 0:
+        arr = arr.reshape(0, OBSTACLE_DIM)
+    if arr.ndim != 2 or arr.shape[1] != OBSTACLE_DIM:
+        raise ValueError(f"obstacles: expected shape (n, 5) (px, py, vx, vy, radius), got {arr.shape}")
+    if mask is not None:
+        m = np.asarray(mask)
+        if m.shape != (arr.shape[0],):
+            raise ValueError(
+                f"obstacle_mask: expected shape ({arr.shape[0]},) to match obstacles, got {m.shape}"
+            )
+        arr = arr[m.astype(bool)]
+    if not np.all(np.isfinite(arr)):
+        rows = np.unique(np.nonzero(~np.isfinite(arr))[0]).tolist()
+        raise ValueError(f"obstacles: expected finite values, rows {rows} hold NaN or inf")
+    if np.any(arr[:, 4] < 0):
+        rows = np.nonzero(arr[:, 4] < 0)[0].tolist()
+        raise ValueError(f"obstacles: radius (column 4) must be >= 0, negative in rows {rows}")
+    return arr
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """One validated tick of one robot (world frame, SI units); build with :meth:`create`.
+
+    ``obstacles`` is an ``(n, 5)`` float64 array (px, py, vx, vy, radius) with only real rows.
+    """
+
+    robot_pos: np.ndarray
+    robot_vel: np.ndarray
+    goal: np.ndarray
+    v_pref: float
+    radius: float
+    obstacles: np.ndarray
+
+    @classmethod
+    def create(
+        cls,
+        *,
+        robot_pos: Any,
+        robot_vel: Any,
+        goal: Any,
+        v_pref: Any = 1.0,
+        radius: Any = 0.3,
+        obstacles: Any = None,
+        obstacle_mask: Any = None,
+    ) -> Observation:
+        """Validate and build an observation; raises ``ValueError`` naming the bad field."""
+        return cls(
+            robot_pos=_vec2("robot_pos", robot_pos),
+            robot_vel=_vec2("robot_vel", robot_vel),
+            goal=_vec2("goal", goal),
+            v_pref=_nonneg_scalar("v_pref", v_pref),
+            radius=_nonneg_scalar("radius", radius),
+            obstacles=_obstacles(obstacles, obstacle_mask),
+        )
+
+    @property
+    def n_obstacles(self) -> int:
+        return int(self.obstacles.shape[0])
+
+    def to_dict(self, max_obstacles: int | None = None) -> dict[str, np.ndarray]:
+        """The mapping layout (float32, obstacles padded to ``max_obstacles`` with a mask)."""
+        n = self.n_obstacles
+        m = n if max_obstacles is None else int(max_obstacles)
+        if m < n:
+            raise ValueError(f"max_obstacles: expected >= {n} (the obstacle count), got {m}")
+        obst = np.zeros((m, OBSTACLE_DIM), dtype=np.float32)
+        obst[:n] = self.obstacles
+        mask = np.zeros((m,), dtype=np.int8)
+        mask[:n] = 1
+        return {
+            "robot_pos": self.robot_pos.astype(np.float32),
+            "robot_vel": self.robot_vel.astype(np.float32),
+            "goal": self.goal.astype(np.float32),
+            "v_pref": np.array([self.v_pref], dtype=np.float32),
+            "radius": np.array([self.radius], dtype=np.float32),
+            "obstacles": obst,
+            "obstacle_mask": mask,
+        }
+
+
+def as_observation(obs: Observation | Mapping[str, Any]) -> Observation:
+    """Accept an :class:`Observation` or the mapping layout; validate; return an Observation."""
+    if isinstance(obs, Observation):
+        return obs
+    if not isinstance(obs, Mapping):
+        raise ValueError(
+            f"observation: expected an Observation or a mapping with keys {list(OBSERVATION_KEYS)},"
+            f" got {type(obs).__name__}"
+        )
+    missing = [k for k in ("robot_pos", "robot_vel", "goal") if k not in obs]
+    if missing:
+        raise ValueError(f"observation: missing required keys {missing}")
+    unknown = sorted(set(obs) - set(OBSERVATION_KEYS))
+    if unknown:
+        raise ValueError(f"observation: unknown keys {unknown}; expected {list(OBSERVATION_KEYS)}")
+    return Observation.create(**{k: obs[k] for k in OBSERVATION_KEYS if k in obs})

@@ -1,0 +1,1 @@
+"""torch -> ONNX exporters for cdplan's decision module (needs the ``[train]`` extra)."""
