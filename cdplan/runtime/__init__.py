@@ -5,6 +5,8 @@ from ._actions import action_set as action_set
 from ._history import HistoryBuffer as HistoryBuffer
 from ._observation import OBSERVATION_FIELDS as OBSERVATION_FIELDS
 from ._observation import OBSERVATION_KEYS as OBSERVATION_KEYS
+from ._observation import OBSTACLE_COLUMNS as OBSTACLE_COLUMNS
+from ._observation import ROBOT_COLUMNS as ROBOT_COLUMNS
 from ._observation import Observation as Observation
 from ._observation import as_observation as as_observation
 from ._spec import STATE_VARIANTS as STATE_VARIANTS

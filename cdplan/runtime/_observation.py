@@ -33,6 +33,9 @@ from typing import Any
 import numpy as np
 
 OBSTACLE_COLUMNS = ("px", "py", "vx", "vy", "radius")
+#: The robot part packed as one vector (the exported graph's ``robot`` input, shape (B, 8)).
+ROBOT_COLUMNS = ("px", "py", "vx", "vy", "gx", "gy", "v_pref", "radius")
+ROBOT_DIM = len(ROBOT_COLUMNS)
 OBSTACLE_DIM = len(OBSTACLE_COLUMNS)
 
 #: Keys of the mapping layout (the gymnasium observation), in order.
@@ -151,6 +154,13 @@ class Observation:
     @property
     def n_obstacles(self) -> int:
         return int(self.obstacles.shape[0])
+
+    def robot_vector(self) -> np.ndarray:
+        """The robot part as (8,) float64 in :data:`ROBOT_COLUMNS` order."""
+        return np.array(
+            [*self.robot_pos, *self.robot_vel, *self.goal, self.v_pref, self.radius],
+            dtype=np.float64,
+        )
 
     def to_dict(self, max_obstacles: int | None = None) -> dict[str, np.ndarray]:
         """The mapping layout (float32, obstacles padded to ``max_obstacles`` with a mask)."""
