@@ -98,7 +98,9 @@ def _obstacles(value: Any, mask: Any = None) -> np.ndarray:
     if arr.ndim == 1 and arr.size == 0:
         arr = arr.reshape(0, OBSTACLE_DIM)
     if arr.ndim != 2 or arr.shape[1] != OBSTACLE_DIM:
-        raise ValueError(f"obstacles: expected shape (n, 5) (px, py, vx, vy, radius), got {arr.shape}")
+        raise ValueError(
+            f"obstacles: expected shape (n, 5) (px, py, vx, vy, radius), got {arr.shape}"
+        )
     if mask is not None:
         m = np.asarray(mask)
         if m.shape != (arr.shape[0],):

@@ -45,7 +45,7 @@ class StateSpec:
 
     @property
     def history_obs_lags(self) -> tuple[int, ...]:
-        """Past observations needed at decision time, as lags from the current tick (1 = S_{t-1})."""
+        """Past observations needed at decision time, as lags from now (1 = S_{t-1})."""
         return tuple(k - 1 for k in self.state_lags if k >= 2)
 
     @property
@@ -59,7 +59,9 @@ class StateSpec:
     @classmethod
     def from_dict(cls, d: dict) -> StateSpec:
         try:
-            return cls(tuple(int(x) for x in d["state_lags"]), tuple(int(x) for x in d["action_lags"]))
+            return cls(
+                tuple(int(x) for x in d["state_lags"]), tuple(int(x) for x in d["action_lags"])
+            )
         except (KeyError, TypeError) as exc:
             raise ValueError(
                 f"state_spec: expected {{'state_lags': [...], 'action_lags': [...]}}, got {d!r}"
