@@ -1,0 +1,348 @@
+"""``CrowdNavEnv``: CrowdNav's crowd simulator as a gymnasium environment.
+
+Mechanics (CrowdNav ``CrowdSim.step``, DESIGN.md section 4), one call of :meth:`CrowdNavEnv.step`
+with robot velocity ``v``:
+
+1. every obstacle plans its velocity from the pre-step state
+   (:class:`~cdplan.sim.crowd.ObstacleCrowd`, CrowdNav's per-agent ORCA view);
+2. swept collision check: for each obstacle, the closest distance during the step between robot
+   and obstacle, both moving at constant velocity for ``dt`` (distance from the origin to the
+   relative-motion segment), minus both radii; ``< 0`` is a collision. The obstacle moves with
+   the velocity it just planned (``collision_check="moving"``, default); CrowdNav's own code uses
+   the obstacle's *previous* velocity here (``collision_check="crowdnav"``);
+3. outcome and reward, in CrowdNav's order: ``time >= time_limit - 1`` -> timeout (reward 0);
+   elif collision -> ``collision_penalty``; elif ``|p + v dt - goal| < robot radius`` -> success
+   (``success_reward``); elif ``d_min < discomfort_dist`` ->
+   ``(d_min - discomfort_dist) * discomfort_penalty_factor * dt``; else 0;
+4. everyone moves, ``p += v dt`` (also on the last step), and time advances by ``dt``.
+
+Success and collision end the episode as ``terminated``; a timeout as ``truncated``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..runtime._actions import N_ACTIONS, action_set
+from .cases import Case, check_obstacles, check_scenario, sample_case
+from .crowd import ObstacleCrowd
+
+OUTCOMES = ("success", "collision", "timeout")
+COLLISION_CHECKS = ("moving", "crowdnav")
+ACTION_MODES = ("velocity", "discrete")
+
+
+def swept_distances(
+    rel_pos: np.ndarray, rel_vel: np.ndarray, dt: float, radius_sum: np.ndarray | float
+) -> np.ndarray:
+    """Closest surface-to-surface distance over one step, per obstacle, (n,) float64.
+
+    ``rel_pos`` (n, 2): obstacle minus robot position at the start of the step; ``rel_vel``
+    (n, 2): obstacle minus robot velocity, both constant during ``dt``. The relative position
+    moves along the segment ``rel_pos -> rel_pos + rel_vel * dt``; its distance to the origin,
+    minus ``radius_sum``, is returned (negative means the two discs overlapped at some instant).
+    """
+    seg = rel_vel * dt
+    seg_sq = np.einsum("ij,ij->i", seg, seg)
+    dot = np.einsum("ij,ij->i", rel_pos, seg)
+    t = np.zeros_like(seg_sq)
+    moving = seg_sq > 0.0
+    np.divide(-dot, seg_sq, out=t, where=moving)
+    np.clip(t, 0.0, 1.0, out=t)
+    closest = rel_pos + seg * t[:, None]
+    return np.hypot(closest[:, 0], closest[:, 1]) - radius_sum
+
+
+class CrowdNavEnv(gym.Env):
+    """CrowdNav's circle-/square-crossing crowd with ORCA obstacles.
+
+    Options (keyword arguments; defaults are CrowdNav's):
+
+    * ``scenario``: ``"circle-crossing"`` or ``"square-crossing"``;
+    * ``obstacles``: an int, or an inclusive ``(low, high)`` range drawn per episode;
+    * ``max_obstacles``: padding size of the observation (default: the largest count);
+    * ``robot_visible``: whether obstacles see (and avoid) the robot (default False);
+    * ``time_step`` 0.25 s, ``time_limit`` 25 s, ``robot_radius`` / ``obstacle_radius`` 0.3 m,
+      ``v_pref`` (robot) / ``obstacle_v_pref`` 1 m/s, ``circle_radius`` 4 m,
+      ``square_width`` 10 m;
+    * rewards: ``success_reward`` 1, ``collision_penalty`` -0.25, ``discomfort_dist`` 0.2 m,
+      ``discomfort_penalty_factor`` 0.5;
+    * ``action_mode``: ``"velocity"`` (a (2,) world-frame velocity in m/s; its norm is capped at
+      ``v_pref``) or ``"discrete"`` (an index into the 81-action set of
+      :mod:`cdplan.runtime._actions`);
+    * ``collision_check``: ``"moving"`` (default) or ``"crowdnav"`` (see the module docstring).
+
+    ``reset(seed=..., options={"case": case})`` replays a :class:`~cdplan.sim.cases.Case`; without
+    a case, one is drawn with :func:`~cdplan.sim.cases.sample_case` from ``np_random``.
+
+    Observation: the mapping layout of :mod:`cdplan.runtime._observation` (float32; obstacles
+    padded to ``max_obstacles`` rows with ``obstacle_mask``). Obstacles appear with their current
+    position, the velocity of their last move, and radius; ``robot_vel`` is the last commanded
+    velocity (zero at reset). ``info``: ``outcome`` (``"success"`` / ``"collision"`` /
+    ``"timeout"``, None while running), ``min_distance`` (smallest surface-to-surface
+    separation so far in the episode, m; inf without obstacles), ``time`` (s).
+
+    The true state is on the env: :attr:`robot_pos`, :attr:`robot_vel`, :attr:`goal`,
+    :attr:`crowd` (positions, velocities of the obstacles), :attr:`case`, :attr:`time`.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 4}
+
+    def __init__(
+        self,
+        scenario: str = "circle-crossing",
+        obstacles: int | tuple[int, int] = 5,
+        *,
+        max_obstacles: int | None = None,
+        robot_visible: bool = False,
+        time_step: float = 0.25,
+        time_limit: float = 25.0,
+        robot_radius: float = 0.3,
+        obstacle_radius: float = 0.3,
+        v_pref: float = 1.0,
+        obstacle_v_pref: float = 1.0,
+        circle_radius: float = 4.0,
+        square_width: float = 10.0,
+        success_reward: float = 1.0,
+        collision_penalty: float = -0.25,
+        discomfort_dist: float = 0.2,
+        discomfort_penalty_factor: float = 0.5,
+        action_mode: str = "velocity",
+        collision_check: str = "moving",
+        render_mode: str | None = None,
+    ) -> None:
+        super().__init__()
+        self.scenario = check_scenario(scenario)
+        self.obstacles = check_obstacles(obstacles)
+        high = self.obstacles[1]
+        self.max_obstacles = high if max_obstacles is None else int(max_obstacles)
+        if self.max_obstacles < high:
+            raise ValueError(
+                f"max_obstacles: expected >= {high} (the largest obstacle count), "
+                f"got {max_obstacles}"
+            )
+        for name, value in (
+            ("time_step", time_step),
+            ("time_limit", time_limit),
+        ):
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{name}: expected a finite value > 0, got {value}")
+        for name, value in (
+            ("robot_radius", robot_radius),
+            ("obstacle_radius", obstacle_radius),
+            ("v_pref", v_pref),
+            ("obstacle_v_pref", obstacle_v_pref),
+            ("discomfort_dist", discomfort_dist),
+        ):
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"{name}: expected a finite value >= 0, got {value}")
+        if action_mode not in ACTION_MODES:
+            raise ValueError(
+                f"action_mode: expected one of {list(ACTION_MODES)}, got {action_mode!r}"
+            )
+        if collision_check not in COLLISION_CHECKS:
+            raise ValueError(
+                f"collision_check: expected one of {list(COLLISION_CHECKS)}, "
+                f"got {collision_check!r}"
+            )
+        if render_mode is not None:
+            raise ValueError(f"render_mode: this env does not render, got {render_mode!r}")
+        self.render_mode = None
+        self.robot_visible = bool(robot_visible)
+        self.time_step = float(time_step)
+        self.time_limit = float(time_limit)
+        self.robot_radius = float(robot_radius)
+        self.obstacle_radius = float(obstacle_radius)
+        self.v_pref = float(v_pref)
+        self.obstacle_v_pref = float(obstacle_v_pref)
+        self.circle_radius = float(circle_radius)
+        self.square_width = float(square_width)
+        self.success_reward = float(success_reward)
+        self.collision_penalty = float(collision_penalty)
+        self.discomfort_dist = float(discomfort_dist)
+        self.discomfort_penalty_factor = float(discomfort_penalty_factor)
+        self.action_mode = action_mode
+        self.collision_check = collision_check
+
+        m = self.max_obstacles
+        inf = np.float32(np.inf)
+        obst_low = np.full((m, 5), -inf, dtype=np.float32)
+        obst_low[:, 4] = 0.0
+        self.observation_space = spaces.Dict(
+            {
+                "robot_pos": spaces.Box(-inf, inf, (2,), np.float32),
+                "robot_vel": spaces.Box(-inf, inf, (2,), np.float32),
+                "goal": spaces.Box(-inf, inf, (2,), np.float32),
+                "v_pref": spaces.Box(0.0, inf, (1,), np.float32),
+                "radius": spaces.Box(0.0, inf, (1,), np.float32),
+                "obstacles": spaces.Box(obst_low, np.full((m, 5), inf, np.float32), (m, 5)),
+                "obstacle_mask": spaces.Box(0, 1, (m,), np.int8),
+            }
+        )
+        if action_mode == "velocity":
+            self.action_space = spaces.Box(-self.v_pref, self.v_pref, (2,), np.float32)
+        else:
+            self.action_space = spaces.Discrete(N_ACTIONS)
+        self._actions = action_set(self.v_pref)
+
+        # Episode state (set by reset).
+        self.case: Case | None = None
+        self.crowd: ObstacleCrowd | None = None
+        self.robot_pos = np.zeros(2, dtype=np.float64)
+        self.robot_vel = np.zeros(2, dtype=np.float64)
+        self.goal = np.zeros(2, dtype=np.float64)
+        self.steps = 0
+        self.min_distance = float("inf")
+        self.outcome: str | None = None
+        self._radius_sum = np.zeros(0, dtype=np.float64)
+        self._case_v_pref = self.v_pref
+        self._case_radius = self.robot_radius
+
+    # -- properties -------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulated time since reset (s)."""
+        return self.steps * self.time_step
+
+    def case_params(self) -> dict[str, float]:
+        """The :func:`~cdplan.sim.cases.sample_case` options this env draws its cases with."""
+        return {
+            "robot_radius": self.robot_radius,
+            "robot_v_pref": self.v_pref,
+            "obstacle_radius": self.obstacle_radius,
+            "obstacle_v_pref": self.obstacle_v_pref,
+            "circle_radius": self.circle_radius,
+            "square_width": self.square_width,
+            "discomfort_dist": self.discomfort_dist,
+        }
+
+    # -- gymnasium API ----------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        options = options or {}
+        case = options.get("case")
+        if case is None:
+            case = sample_case(self.np_random, self.scenario, self.obstacles, **self.case_params())
+        elif not isinstance(case, Case):
+            raise ValueError(f"options['case']: expected a Case, got {type(case).__name__}")
+        if case.n_obstacles > self.max_obstacles:
+            raise ValueError(
+                f"options['case']: has {case.n_obstacles} obstacles, more than this env's "
+                f"max_obstacles={self.max_obstacles}"
+            )
+        self.case = case
+        self.crowd = ObstacleCrowd.from_case(
+            case, time_step=self.time_step, robot_visible=self.robot_visible
+        )
+        self.robot_pos = np.array(case.robot_start, dtype=np.float64)
+        self.goal = np.array(case.robot_goal, dtype=np.float64)
+        self.robot_vel = np.zeros(2, dtype=np.float64)
+        self._case_radius = float(case.robot_radius)
+        self._case_v_pref = float(case.robot_v_pref)
+        self._radius_sum = self.crowd.radii + self._case_radius
+        self._actions = action_set(self._case_v_pref)
+        self.steps = 0
+        self.outcome = None
+        if self.crowd.n:
+            d = self.crowd.positions - self.robot_pos
+            self.min_distance = float(np.min(np.hypot(d[:, 0], d[:, 1]) - self._radius_sum))
+        else:
+            self.min_distance = float("inf")
+        return self._observation(), self._info()
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self.crowd is None:
+            raise RuntimeError("step: call reset() first")
+        if self.outcome is not None:
+            raise RuntimeError(f"step: the episode ended ({self.outcome}); call reset()")
+        v = self._velocity(action)
+        dt = self.time_step
+        crowd = self.crowd
+        # 1. obstacles plan from the pre-step state (they see the robot's last velocity).
+        planned = crowd.plan(self.robot_pos, self.robot_vel)
+        # 2. swept collision check.
+        if crowd.n:
+            obst_vel = planned if self.collision_check == "moving" else crowd.velocities
+            dist = swept_distances(
+                crowd.positions - self.robot_pos, obst_vel - v, dt, self._radius_sum
+            )
+            d_min = float(dist.min())
+        else:
+            d_min = float("inf")
+        collision = d_min < 0.0
+        end = self.robot_pos + v * dt
+        reaching_goal = float(np.hypot(*(end - self.goal))) < self._case_radius
+        # 3. outcome and reward, CrowdNav's order.
+        terminated = truncated = False
+        if self.time >= self.time_limit - 1:
+            reward, truncated, self.outcome = 0.0, True, "timeout"
+        elif collision:
+            reward, terminated, self.outcome = self.collision_penalty, True, "collision"
+        elif reaching_goal:
+            reward, terminated, self.outcome = self.success_reward, True, "success"
+        elif d_min < self.discomfort_dist:
+            reward = (d_min - self.discomfort_dist) * self.discomfort_penalty_factor * dt
+        else:
+            reward = 0.0
+        # 4. everyone moves.
+        self.robot_pos = end
+        self.robot_vel = v
+        crowd.advance(dt)
+        self.steps += 1
+        if d_min < self.min_distance:
+            self.min_distance = d_min
+        return self._observation(), float(reward), terminated, truncated, self._info()
+
+    # -- helpers ----------------------------------------------------------------------------
+    def _velocity(self, action: Any) -> np.ndarray:
+        if self.action_mode == "discrete":
+            try:
+                idx = int(action)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(
+                    f"action: expected an index in [0, {N_ACTIONS}), got {action!r}"
+                ) from exc
+            if not 0 <= idx < N_ACTIONS or idx != action:
+                raise ValueError(f"action: expected an index in [0, {N_ACTIONS}), got {action!r}")
+            return self._actions[idx].copy()
+        v = np.asarray(action, dtype=np.float64)
+        if v.shape != (2,):
+            v = v.reshape(-1)
+            if v.shape != (2,):
+                raise ValueError(
+                    f"action: expected a velocity of shape (2,), got {np.shape(action)}"
+                )
+        if not (np.isfinite(v[0]) and np.isfinite(v[1])):
+            raise ValueError(f"action: expected finite velocity, got {v.tolist()}")
+        speed = float(np.hypot(v[0], v[1]))
+        if speed > self._case_v_pref:
+            v = v * (self._case_v_pref / speed)
+        return v.copy() if v is action else v
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        crowd = self.crowd
+        n = crowd.n
+        obst = np.zeros((self.max_obstacles, 5), dtype=np.float32)
+        obst[:n, 0:2] = crowd.positions
+        obst[:n, 2:4] = crowd.velocities
+        obst[:n, 4] = crowd.radii
+        mask = np.zeros(self.max_obstacles, dtype=np.int8)
+        mask[:n] = 1
+        return {
+            "robot_pos": self.robot_pos.astype(np.float32),
+            "robot_vel": self.robot_vel.astype(np.float32),
+            "goal": self.goal.astype(np.float32),
+            "v_pref": np.array([self._case_v_pref], dtype=np.float32),
+            "radius": np.array([self._case_radius], dtype=np.float32),
+            "obstacles": obst,
+            "obstacle_mask": mask,
+        }
+
+    def _info(self) -> dict[str, Any]:
+        return {"outcome": self.outcome, "min_distance": self.min_distance, "time": self.time}

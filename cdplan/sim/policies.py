@@ -1,0 +1,192 @@
+"""Baseline robot policies and the small :class:`Policy` protocol the episode runner drives.
+
+A policy is any object with ``reset()`` (called at the start of every episode) and
+``__call__(obs) -> velocity``: ``obs`` is the env's observation mapping or a
+:class:`cdplan.runtime.Observation`, the result a world-frame velocity (2,) in m/s.
+:class:`PlannerPolicy` adapts anything with ``step(obs) -> Command`` (``.velocity``), such as the
+runtime's ``Planner``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+import pyrvo
+
+from ..runtime._observation import Observation
+from .crowd import (
+    MAX_NEIGHBORS,
+    NEIGHBOR_DIST,
+    OTHERS_MAX_SPEED,
+    RADIUS_MARGIN,
+    TIME_HORIZON,
+    TIME_HORIZON_OBST,
+    preferred_velocity,
+)
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """What :func:`cdplan.sim.metrics.run_episodes` drives."""
+
+    def reset(self) -> None:
+        """Forget the previous episode."""
+
+    def __call__(self, obs: Mapping[str, Any] | Observation) -> np.ndarray:
+        """World-frame velocity command (2,) in m/s for this tick."""
+
+
+def unpack(obs: Mapping[str, Any] | Observation):
+    """``(robot_pos, robot_vel, goal, v_pref, radius, obstacles (n, 5))`` as float64, from
+    either layout, without validation (policies are fed the env's output)."""
+    if isinstance(obs, Observation):
+        return (
+            obs.robot_pos,
+            obs.robot_vel,
+            obs.goal,
+            obs.v_pref,
+            obs.radius,
+            obs.obstacles,
+        )
+    obstacles = np.asarray(obs.get("obstacles", np.zeros((0, 5))), dtype=np.float64).reshape(-1, 5)
+    mask = obs.get("obstacle_mask")
+    if mask is not None:
+        obstacles = obstacles[np.asarray(mask).astype(bool)]
+    return (
+        np.asarray(obs["robot_pos"], dtype=np.float64),
+        np.asarray(obs["robot_vel"], dtype=np.float64),
+        np.asarray(obs["goal"], dtype=np.float64),
+        float(np.asarray(obs.get("v_pref", 1.0)).reshape(-1)[0]),
+        float(np.asarray(obs.get("radius", 0.3)).reshape(-1)[0]),
+        obstacles,
+    )
+
+
+class StraightPolicy:
+    """Straight to the goal at ``v_pref``, slowing within 1 m like CrowdNav's ORCA preferred
+    velocity (``goal - position``, capped at ``v_pref``). Ignores obstacles."""
+
+    name = "straight"
+
+    def reset(self) -> None:
+        pass
+
+    def __call__(self, obs: Mapping[str, Any] | Observation) -> np.ndarray:
+        pos, _vel, goal, v_pref, _r, _obst = unpack(obs)
+        v = preferred_velocity(goal - pos, v_pref)
+        speed = float(np.hypot(v[0], v[1]))
+        if speed > v_pref:
+            v *= v_pref / speed
+        return v
+
+
+class ORCAPolicy:
+    """CrowdNav's ORCA robot policy (``crowd_sim/envs/policy/orca.py``).
+
+    Its own RVO2 simulator holds the robot (agent 0, max speed ``v_pref``) and every observed
+    obstacle (max speed 1) with their positions and velocities from the observation; the
+    obstacles' preferred velocities are zero (their goals are unknown), the robot's is
+    ``goal - position`` scaled to ``v_pref`` beyond 1 m. Every radius is ``r + 0.01 +
+    safety_space`` (CrowdNav adds the safety space to all agents of this simulator). The
+    simulator persists while the obstacle count stays the same (like CrowdNav).
+    ``time_step`` must equal the env's (0.25 s by default).
+    """
+
+    name = "orca"
+
+    def __init__(
+        self,
+        safety_space: float = 0.0,
+        *,
+        time_step: float = 0.25,
+        neighbor_dist: float = NEIGHBOR_DIST,
+        max_neighbors: int = MAX_NEIGHBORS,
+        time_horizon: float = TIME_HORIZON,
+        time_horizon_obst: float = TIME_HORIZON_OBST,
+        max_speed: float = OTHERS_MAX_SPEED,
+    ) -> None:
+        if not np.isfinite(safety_space) or safety_space < 0:
+            raise ValueError(f"safety_space: expected a finite value >= 0, got {safety_space}")
+        if not np.isfinite(time_step) or time_step <= 0:
+            raise ValueError(f"time_step: expected a finite value > 0, got {time_step}")
+        self.safety_space = float(safety_space)
+        self.time_step = float(time_step)
+        self.params = (
+            float(neighbor_dist),
+            int(max_neighbors),
+            float(time_horizon),
+            float(time_horizon_obst),
+        )
+        self.max_speed = float(max_speed)
+        self._sim: pyrvo.RVOSimulator | None = None
+        self._n = -1
+
+    def reset(self) -> None:
+        self._sim = None
+        self._n = -1
+
+    def __call__(self, obs: Mapping[str, Any] | Observation) -> np.ndarray:
+        pos, vel, goal, v_pref, radius, obst = unpack(obs)
+        n = obst.shape[0]
+        pos_t = (float(pos[0]), float(pos[1]))
+        vel_t = (float(vel[0]), float(vel[1]))
+        rows = obst.tolist()
+        sim = self._sim
+        if sim is None or n != self._n:
+            p = self.params
+            sim = pyrvo.RVOSimulator(self.time_step, *p, 0.3, self.max_speed)
+            sim.add_agent(pos_t, *p, radius + RADIUS_MARGIN + self.safety_space, v_pref, vel_t)
+            for row in rows:
+                sim.add_agent(
+                    (row[0], row[1]),
+                    *p,
+                    row[4] + RADIUS_MARGIN + self.safety_space,
+                    self.max_speed,
+                    (row[2], row[3]),
+                )
+            self._sim, self._n = sim, n
+        else:
+            sim.set_agent_position(0, pos_t)
+            sim.set_agent_velocity(0, vel_t)
+            for k, row in enumerate(rows, start=1):
+                sim.set_agent_position(k, (row[0], row[1]))
+                sim.set_agent_velocity(k, (row[2], row[3]))
+        pref = preferred_velocity(goal - pos, v_pref)
+        sim.set_agent_pref_velocity(0, (float(pref[0]), float(pref[1])))
+        for k in range(1, n + 1):
+            sim.set_agent_pref_velocity(k, (0.0, 0.0))
+        sim.do_step()
+        return np.array(sim.get_agent_velocity(0).to_tuple(), dtype=np.float64)
+
+
+class PlannerPolicy:
+    """Adapts an object with ``step(obs) -> Command`` (``.velocity``) and optionally
+    ``reset()`` — e.g. the runtime ``Planner`` — to :class:`Policy`."""
+
+    def __init__(self, planner: Any, name: str | None = None) -> None:
+        if not callable(getattr(planner, "step", None)):
+            raise ValueError(
+                f"planner: expected an object with step(obs), got {type(planner).__name__}"
+            )
+        self.planner = planner
+        self.name = name or type(planner).__name__
+
+    def reset(self) -> None:
+        reset = getattr(self.planner, "reset", None)
+        if callable(reset):
+            reset()
+
+    def __call__(self, obs: Mapping[str, Any] | Observation) -> np.ndarray:
+        cmd = self.planner.step(obs)
+        return np.asarray(getattr(cmd, "velocity", cmd), dtype=np.float64).reshape(2)
+
+
+def make_policy(name: str, *, safety_space: float = 0.0, time_step: float = 0.25) -> Policy:
+    """A baseline by name: ``"orca"`` or ``"straight"``."""
+    if name == "orca":
+        return ORCAPolicy(safety_space, time_step=time_step)
+    if name == "straight":
+        return StraightPolicy()
+    raise ValueError(f"policy: expected 'orca' or 'straight', got {name!r}")
