@@ -5,4 +5,6 @@ exporters, evaluation, MAVLink bridge and viewer live in subpackages behind extr
 """
 
 from ._version import __version__ as __version__
+from .runtime import Command as Command
 from .runtime import Observation as Observation
+from .runtime import Planner as Planner

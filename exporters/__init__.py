@@ -1,1 +1,20 @@
-"""torch -> ONNX exporters for cdplan's decision module (needs the ``[train]`` extra)."""
+"""torch -> ONNX exporters for cdplan's decision module (needs the ``[train]`` extra).
+
+``export_onnx`` traces the trainer's ``DecisionModule`` into one planner graph with the versioned
+spec in its metadata; ``verify_parity`` checks it against torch on simulator and random states;
+``quantize_int8`` makes the int8 variant. ``cdplan export`` runs all of it.
+"""
+
+from ._onnx import export_onnx as export_onnx
+from ._onnx import sha256_file as sha256_file
+from ._parity import ParityReport as ParityReport
+from ._parity import compare as compare
+from ._parity import onnx_runner as onnx_runner
+from ._parity import torch_runner as torch_runner
+from ._parity import verify_parity as verify_parity
+from ._quantize import quantize_int8 as quantize_int8
+from ._samples import Sample as Sample
+from ._samples import pack as pack
+from ._samples import random_samples as random_samples
+from ._samples import sim_samples as sim_samples
+from ._speed import step_latency_ms as step_latency_ms

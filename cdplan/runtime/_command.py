@@ -1,0 +1,22 @@
+"""The planner's output for one robot and one tick."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """A velocity command.
+
+    ``velocity``: world-frame velocity (m/s), shape (2,), float64, read-only; it is exactly the
+    velocity of action ``action`` in the 81-action set scaled by the observation's ``v_pref``.
+    ``action``: the index in [0, 81) (0 = stop). ``q``: the 81 action values (float32, read-only)
+    when asked for with ``return_q=True``, else ``None``.
+    """
+
+    velocity: np.ndarray
+    action: int
+    q: np.ndarray | None = None

@@ -1,0 +1,209 @@
+"""The versioned model spec: the JSON that an exported planner graph carries in ``metadata_props``.
+
+The exporter writes it (``exporters``) and the runtime reads it (:class:`cdplan.runtime.Planner`);
+both go through :class:`ModelSpec`, so there is one definition of the format. The JSON lives under
+the metadata key :data:`METADATA_KEY`. Format version :data:`FORMAT_VERSION`:
+
+===================  ============================================================================
+key                  meaning
+===================  ============================================================================
+format               always ``"cdplan.planner"``
+format_version       integer; the runtime refuses versions it does not know
+backbone             value-network backbone, e.g. ``"lstm-rl"``
+state                ``{"name": "causal", "state_lags": [0, 1], "action_lags": [1]}``
+actions              ``{"count": 81, "order": ..., "speed_fractions": [5], "headings_rad": [16],
+                     "scaled_by": "v_pref"}`` (see :mod:`cdplan.runtime._actions`)
+dt, gamma            tick length (s) and discount factor used by the lookahead
+defaults             ``{"radius": 0.3, "v_pref": 1.0}`` (m, m/s) the model was trained with
+inputs, outputs      graph input / output names, in order
+fixed_obstacles      null for dynamic obstacle count, or K: the graph takes exactly K padded rows
+quantization         null, or e.g. ``"int8-dynamic"``
+training             free-form: scenario, obstacle range, config of the training run
+provenance           free-form: cdplan / torch / onnx versions, source checkpoint sha256, date
+===================  ============================================================================
+
+Graph inputs (see :func:`graph_input_names`): ``robot`` [B, 8] (:data:`ROBOT_COLUMNS`),
+``obstacles`` [B, N, 5], ``obstacle_mask`` [B, N] (float, 1 = real row); then for each lag k in
+``StateSpec.history_obs_lags``: ``robot_lag{k}``, ``obstacles_lag{k}``, ``obstacle_mask_lag{k}``;
+then for each m in ``StateSpec.history_action_lags``: ``action_lag{m}`` [B, 2] (m/s, world frame).
+Outputs: ``q`` [B, 81] float32, ``action`` [B] int64, ``velocity`` [B, 2] float32 (m/s, world).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._actions import HEADINGS, N_ACTIONS, SPEED_FRACTIONS
+from ._spec import StateSpec
+
+METADATA_KEY = "cdplan.spec"
+FORMAT_NAME = "cdplan.planner"
+FORMAT_VERSION = 1
+KNOWN_FORMAT_VERSIONS = (1,)
+OUTPUT_NAMES = ("q", "action", "velocity")
+ACTION_ORDER = "0 = stop; then index = 1 + heading_j * 5 + speed_i (CrowdNav product order)"
+#: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
+_ACTION_TOL = 1e-6
+
+
+def graph_input_names(spec: StateSpec) -> tuple[str, ...]:
+    """The exported graph's input names, in order, for a state spec."""
+    names = ["robot", "obstacles", "obstacle_mask"]
+    for k in spec.history_obs_lags:
+        names += [f"robot_lag{k}", f"obstacles_lag{k}", f"obstacle_mask_lag{k}"]
+    names += [f"action_lag{m}" for m in spec.history_action_lags]
+    return tuple(names)
+
+
+def _action_block() -> dict[str, Any]:
+    return {
+        "count": N_ACTIONS,
+        "order": ACTION_ORDER,
+        "speed_fractions": [float(x) for x in SPEED_FRACTIONS],
+        "headings_rad": [float(x) for x in HEADINGS],
+        "scaled_by": "v_pref",
+    }
+
+
+def _require(d: dict, key: str, kind: type | tuple[type, ...], where: str = "model spec") -> Any:
+    if key not in d:
+        raise ValueError(f"{where}: missing field {key!r}")
+    value = d[key]
+    if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
+        names = kind.__name__ if isinstance(kind, type) else "/".join(k.__name__ for k in kind)
+        raise ValueError(f"{where}: field {key!r} expected {names}, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModelSpec:
+    """What a planner graph is: backbone, state spec, action set, timing, names, provenance."""
+
+    backbone: str
+    state_name: str
+    state: StateSpec
+    dt: float
+    gamma: float
+    radius: float = 0.3
+    v_pref: float = 1.0
+    fixed_obstacles: int | None = None
+    quantization: str | None = None
+    training: dict[str, Any] = field(default_factory=dict)
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"model spec: field 'dt' expected a number > 0, got {self.dt}")
+        if not (math.isfinite(self.gamma) and 0 < self.gamma <= 1):
+            raise ValueError(
+                f"model spec: field 'gamma' expected a number in (0, 1], got {self.gamma}"
+            )
+        if self.fixed_obstacles is not None and self.fixed_obstacles < 1:
+            raise ValueError(
+                f"model spec: field 'fixed_obstacles' expected null or an integer >= 1, "
+                f"got {self.fixed_obstacles}"
+            )
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return graph_input_names(self.state)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return OUTPUT_NAMES
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT_NAME,
+            "format_version": FORMAT_VERSION,
+            "backbone": self.backbone,
+            "state": {"name": self.state_name, **self.state.to_dict()},
+            "actions": _action_block(),
+            "dt": float(self.dt),
+            "gamma": float(self.gamma),
+            "defaults": {"radius": float(self.radius), "v_pref": float(self.v_pref)},
+            "inputs": list(self.input_names),
+            "outputs": list(self.output_names),
+            "fixed_obstacles": self.fixed_obstacles,
+            "quantization": self.quantization,
+            "training": self.training,
+            "provenance": self.provenance,
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> ModelSpec:
+        """Parse and check the metadata JSON; ``ValueError`` saying why it is not understood."""
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ValueError(
+                f"model spec: metadata {METADATA_KEY!r} is not valid JSON ({exc})"
+            ) from exc
+        if not isinstance(d, dict):
+            raise ValueError(f"model spec: expected a JSON object, got {type(d).__name__}")
+        return cls.from_dict(d)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ModelSpec:
+        fmt = d.get("format")
+        if fmt != FORMAT_NAME:
+            raise ValueError(f"model spec: field 'format' expected {FORMAT_NAME!r}, got {fmt!r}")
+        version = _require(d, "format_version", int)
+        if version not in KNOWN_FORMAT_VERSIONS:
+            raise ValueError(
+                f"model spec: unknown format version {version}; this cdplan understands "
+                f"{list(KNOWN_FORMAT_VERSIONS)} (upgrade cdplan to load newer models)"
+            )
+        state = _require(d, "state", dict)
+        state_name = _require(state, "name", str, "model spec 'state'")
+        spec = StateSpec.from_dict(state)
+        actions = _require(d, "actions", dict)
+        count = _require(actions, "count", int, "model spec 'actions'")
+        if count != N_ACTIONS:
+            raise ValueError(f"model spec: wrong action count: expected {N_ACTIONS}, got {count}")
+        for key, ref in (("speed_fractions", SPEED_FRACTIONS), ("headings_rad", HEADINGS)):
+            got = np.asarray(_require(actions, key, list, "model spec 'actions'"), dtype=np.float64)
+            if got.shape != ref.shape or not np.allclose(got, ref, rtol=0, atol=_ACTION_TOL):
+                raise ValueError(
+                    f"model spec: actions {key!r} differ from this cdplan's action set "
+                    f"(expected {ref.tolist()}, got {got.tolist()})"
+                )
+        if actions.get("scaled_by") != "v_pref":
+            raise ValueError(
+                "model spec: actions 'scaled_by' expected 'v_pref', "
+                f"got {actions.get('scaled_by')!r}"
+            )
+        defaults = _require(d, "defaults", dict)
+        out = cls(
+            backbone=_require(d, "backbone", str),
+            state_name=state_name,
+            state=spec,
+            dt=float(_require(d, "dt", (int, float))),
+            gamma=float(_require(d, "gamma", (int, float))),
+            radius=float(_require(defaults, "radius", (int, float), "model spec 'defaults'")),
+            v_pref=float(_require(defaults, "v_pref", (int, float), "model spec 'defaults'")),
+            fixed_obstacles=d.get("fixed_obstacles"),
+            quantization=d.get("quantization"),
+            training=d.get("training") or {},
+            provenance=d.get("provenance") or {},
+        )
+        inputs = _require(d, "inputs", list)
+        if tuple(inputs) != out.input_names:
+            raise ValueError(
+                f"model spec: unknown input names {inputs}; state {state_name!r} "
+                f"({spec.to_dict()}) needs {list(out.input_names)}"
+            )
+        outputs = _require(d, "outputs", list)
+        if tuple(outputs) != OUTPUT_NAMES:
+            raise ValueError(
+                f"model spec: unknown output names {outputs}; expected {list(OUTPUT_NAMES)}"
+            )
+        return out

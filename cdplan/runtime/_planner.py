@@ -1,0 +1,324 @@
+"""``Planner``: the embeddable runtime. numpy + onnxruntime only.
+
+The exported graph is the whole decision (feature rotation, obstacle ordering, constant-velocity
+lookahead, reward, value network, argmax). The planner only validates the observation, keeps the
+history the model's state spec asks for (:class:`~cdplan.runtime.HistoryBuffer`, which also owns
+the first-tick rule), packs preallocated input arrays and makes one ``session.run`` per call.
+The same input names work from onnxruntime's C/C++ API (docs/runtime.md).
+
+A planner is not thread-safe: use one per thread (sessions are cheap to share via
+:meth:`Planner.from_session`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._command import Command
+from ._history import HistoryBuffer
+from ._model_spec import METADATA_KEY, OUTPUT_NAMES, ModelSpec
+from ._observation import OBSTACLE_DIM, ROBOT_DIM, Observation, as_observation
+
+#: Bundled model name -> file in ``cdplan/models``.
+BUNDLED_MODELS: dict[str, str] = {"cd-lstm-rl": "cd-lstm-rl.onnx", "lstm-rl": "lstm-rl.onnx"}
+#: What ``Planner.load()`` loads: the causal (CD-DRL-MP) LSTM-RL planner.
+DEFAULT_MODEL = "cd-lstm-rl"
+#: Preallocated feed sets kept per planner (one per distinct batch/obstacle-count shape).
+_MAX_CACHED_SHAPES = 64
+
+ObservationLike = Observation | Mapping[str, Any]
+
+
+def bundled_model_path(name: str) -> Path:
+    """Path of a bundled model (``"cd-lstm-rl"`` or ``"lstm-rl"``); the file may be absent."""
+    if name not in BUNDLED_MODELS:
+        raise ValueError(
+            f"model: expected a bundled name {sorted(BUNDLED_MODELS)} or a path, got {name!r}"
+        )
+    return Path(str(resources.files("cdplan") / "models" / BUNDLED_MODELS[name]))
+
+
+def _resolve_model(model: str | os.PathLike[str] | None) -> Path:
+    if model is None:
+        model = DEFAULT_MODEL
+    if isinstance(model, str) and model in BUNDLED_MODELS:
+        path = bundled_model_path(model)
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"model: bundled planner {model!r} is not installed (expected {path})"
+            )
+        return path
+    path = Path(model)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"model: no such file {str(path)!r} (bundled names: {sorted(BUNDLED_MODELS)})"
+        )
+    return path
+
+
+def _session_options(threads: int) -> Any:
+    import onnxruntime as ort
+
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = threads
+    so.inter_op_num_threads = 1
+    so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    so.log_severity_level = 3  # errors only: no per-session warnings in the robot's log
+    return so
+
+
+def _model_spec_from_session(session: Any, source: str) -> ModelSpec:
+    meta = session.get_modelmeta().custom_metadata_map
+    if METADATA_KEY not in meta:
+        raise ValueError(
+            f"model {source}: missing metadata {METADATA_KEY!r}; not a cdplan planner graph "
+            f"(export one with `cdplan export`)"
+        )
+    try:
+        spec = ModelSpec.from_json(meta[METADATA_KEY])
+    except ValueError as exc:
+        raise ValueError(f"model {source}: {exc}") from None
+    inputs = [i.name for i in session.get_inputs()]
+    if tuple(inputs) != spec.input_names:
+        raise ValueError(
+            f"model {source}: unknown input names {inputs}; its spec (state {spec.state_name!r}) "
+            f"needs {list(spec.input_names)}"
+        )
+    outputs = [o.name for o in session.get_outputs()]
+    if tuple(outputs[:3]) != OUTPUT_NAMES:
+        raise ValueError(
+            f"model {source}: unknown output names {outputs}; expected {list(OUTPUT_NAMES)}"
+        )
+    return spec
+
+
+class Planner:
+    """Turns observations into velocity commands with one exported planner graph.
+
+    Build with :meth:`load` (bundled name or .onnx path) or :meth:`from_session`. Each tick call
+    :meth:`step` with the robot's observation (an :class:`~cdplan.runtime.Observation` or the
+    env's mapping layout); call :meth:`reset` at the start of each episode. :meth:`step_batch`
+    decides for several robots at once (robot i = observation i, each with its own history).
+    """
+
+    def __init__(self, *, session: Any, spec: ModelSpec, source: str = "<session>") -> None:
+        self._session = session
+        self.spec = spec
+        self.source = source
+        self._obs_lags = spec.state.history_obs_lags
+        self._action_lags = spec.state.history_action_lags
+        self._max_obs_lag = max(self._obs_lags, default=0)
+        self._max_action_lag = max(self._action_lags, default=0)
+        self._history = self._new_history()
+        self._batch_history: list[HistoryBuffer] = []
+        self._feeds: dict[tuple[int, ...], dict[str, np.ndarray]] = {}
+        self._outputs = list(OUTPUT_NAMES)
+
+    # ----------------------------------------------------------------- construction
+    @classmethod
+    def load(cls, model: str | os.PathLike[str] | None = None, *, threads: int = 1) -> Planner:
+        """Load a planner: ``None`` = the bundled causal planner (:data:`DEFAULT_MODEL`), a
+        bundled name (``"cd-lstm-rl"`` causal, ``"lstm-rl"`` non-causal) or a path to a .onnx.
+
+        ``threads``: onnxruntime intra-op threads (default 1: a planner tick is small and one
+        thread has the lowest latency; inter-op threads are always 1, execution sequential).
+        Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for a file that is
+        not a cdplan planner graph this version understands (the message says why).
+        """
+        import onnxruntime as ort
+
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads: expected an integer >= 1, got {threads!r}")
+        path = _resolve_model(model)
+        try:
+            session = ort.InferenceSession(
+                str(path),
+                sess_options=_session_options(threads),
+                providers=["CPUExecutionProvider"],
+            )
+        except Exception as exc:  # onnxruntime raises its own types for corrupt / non-ONNX files
+            raise ValueError(f"model {str(path)!r}: not a loadable ONNX file ({exc})") from None
+        spec = _model_spec_from_session(session, repr(str(path)))
+        return cls(session=session, spec=spec, source=str(path))
+
+    @classmethod
+    def from_session(cls, session: Any) -> Planner:
+        """Wrap an existing ``onnxruntime.InferenceSession`` (your providers and options)."""
+        if not hasattr(session, "get_modelmeta") or not hasattr(session, "run"):
+            raise ValueError(
+                f"session: expected an onnxruntime.InferenceSession, got {type(session).__name__}"
+            )
+        return cls(session=session, spec=_model_spec_from_session(session, "<session>"))
+
+    @property
+    def session(self) -> Any:
+        return self._session
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return self.spec.input_names
+
+    def __repr__(self) -> str:
+        s = self.spec
+        return f"Planner(backbone={s.backbone!r}, state={s.state_name!r}, source={self.source!r})"
+
+    # ----------------------------------------------------------------- history
+    def _new_history(self) -> HistoryBuffer:
+        return HistoryBuffer(max_obs_lag=self._max_obs_lag, max_action_lag=self._max_action_lag)
+
+    def reset(self, robot: int | None = None) -> None:
+        """Start a new episode: forget all history (``robot=None``), or only that of robot
+        ``robot`` of :meth:`step_batch` (for vectorised envs whose episodes end separately)."""
+        if robot is None:
+            self._history.reset()
+            self._batch_history = []
+            return
+        if not 0 <= robot < len(self._batch_history):
+            raise ValueError(
+                f"robot: expected an index in [0, {len(self._batch_history)}) of the current "
+                f"step_batch robots, got {robot}"
+            )
+        self._batch_history[robot].reset()
+
+    # ----------------------------------------------------------------- input packing
+    def _rows(self, n: int, field: str) -> int:
+        k = self.spec.fixed_obstacles
+        if k is None:
+            return n
+        if n > k:
+            raise ValueError(
+                f"{field}: this model is a fixed-shape export for at most {k} obstacles, got {n}"
+            )
+        return k
+
+    def _feed(self, batch: int, rows: tuple[int, ...]) -> dict[str, np.ndarray]:
+        key = (batch, *rows)
+        feed = self._feeds.get(key)
+        if feed is not None:
+            return feed
+        if len(self._feeds) >= _MAX_CACHED_SHAPES:
+            self._feeds.clear()
+        feed = {
+            "robot": np.zeros((batch, ROBOT_DIM), np.float32),
+            "obstacles": np.zeros((batch, rows[0], OBSTACLE_DIM), np.float32),
+            "obstacle_mask": np.zeros((batch, rows[0]), np.float32),
+        }
+        for k, m in zip(self._obs_lags, rows[1:], strict=True):
+            feed[f"robot_lag{k}"] = np.zeros((batch, ROBOT_DIM), np.float32)
+            feed[f"obstacles_lag{k}"] = np.zeros((batch, m, OBSTACLE_DIM), np.float32)
+            feed[f"obstacle_mask_lag{k}"] = np.zeros((batch, m), np.float32)
+        for m in self._action_lags:
+            feed[f"action_lag{m}"] = np.zeros((batch, 2), np.float32)
+        self._feeds[key] = feed
+        return feed
+
+    @staticmethod
+    def _put(feed: dict[str, np.ndarray], i: int, o: Observation, suffix: str) -> None:
+        r = feed["robot" + suffix][i]
+        r[0:2] = o.robot_pos
+        r[2:4] = o.robot_vel
+        r[4:6] = o.goal
+        r[6] = o.v_pref
+        r[7] = o.radius
+        n = o.obstacles.shape[0]
+        obst = feed["obstacles" + suffix][i]
+        mask = feed["obstacle_mask" + suffix][i]
+        obst[:n] = o.obstacles
+        obst[n:] = 0.0
+        mask[:n] = 1.0
+        mask[n:] = 0.0
+
+    def _gather(self, obs: Sequence[Observation], hist: Sequence[HistoryBuffer]) -> dict:
+        past = [[h.past_observation(k) for k in self._obs_lags] for h in hist]
+        rows = [self._rows(max(o.n_obstacles for o in obs), "obstacles")]
+        for j, k in enumerate(self._obs_lags):
+            n = max(p[j].n_obstacles for p in past)
+            rows.append(self._rows(n, f"obstacles (history lag {k})"))
+        feed = self._feed(len(obs), tuple(rows))
+        for i, o in enumerate(obs):
+            self._put(feed, i, o, "")
+            for j, k in enumerate(self._obs_lags):
+                self._put(feed, i, past[i][j], f"_lag{k}")
+            for m in self._action_lags:
+                feed[f"action_lag{m}"][i] = hist[i].past_action(m)
+        return feed
+
+    def _run(self, feed: dict[str, np.ndarray]) -> list[np.ndarray]:
+        q, action, velocity = self._session.run(self._outputs, feed)
+        return [q, action, velocity]
+
+    @staticmethod
+    def _command(
+        q: np.ndarray, action: np.ndarray, vel: np.ndarray, i: int, with_q: bool
+    ) -> Command:
+        v = vel[i].astype(np.float64)
+        v.flags.writeable = False
+        qi = None
+        if with_q:
+            qi = q[i].copy()
+            qi.flags.writeable = False
+        return Command(velocity=v, action=int(action[i]), q=qi)
+
+    # ----------------------------------------------------------------- decisions
+    def step(self, obs: ObservationLike, *, return_q: bool = False) -> Command:
+        """Decide this tick's command for one robot and record it in the history.
+
+        ``obs``: an :class:`~cdplan.runtime.Observation` or the mapping layout (validated;
+        ``ValueError`` naming the bad field). ``return_q``: include the 81 action values.
+        """
+        o = as_observation(obs)
+        h = self._history
+        h.begin(o)
+        q, action, vel = self._run(self._gather((o,), (h,)))
+        cmd = self._command(q, action, vel, 0, return_q)
+        h.push(o, cmd.velocity)
+        return cmd
+
+    def step_batch(
+        self, observations: Sequence[ObservationLike], *, return_q: bool = False
+    ) -> list[Command]:
+        """Decide for several robots in one ``session.run`` (obstacles padded with a mask).
+
+        Observation i belongs to robot i, which keeps its own history; the first call after
+        :meth:`reset` fixes the number of robots. Equals calling :meth:`step` of one planner per
+        robot.
+        """
+        if isinstance(observations, Mapping | Observation) or not isinstance(
+            observations, Sequence
+        ):
+            raise ValueError(
+                f"observations: expected a sequence of observations (one per robot), "
+                f"got {type(observations).__name__}"
+            )
+        if len(observations) == 0:
+            raise ValueError(
+                "observations: expected at least one observation, got an empty sequence"
+            )
+        obs = []
+        for i, x in enumerate(observations):
+            try:
+                obs.append(as_observation(x))
+            except ValueError as exc:
+                raise ValueError(f"observations[{i}]: {exc}") from None
+        if not self._batch_history:
+            self._batch_history = [self._new_history() for _ in obs]
+        elif len(self._batch_history) != len(obs):
+            raise ValueError(
+                f"observations: expected {len(self._batch_history)} robots (as in the first "
+                f"step_batch after reset()), got {len(obs)}; call reset() to change the count"
+            )
+        hist = self._batch_history
+        for h, o in zip(hist, obs, strict=True):
+            h.begin(o)
+        q, action, vel = self._run(self._gather(obs, hist))
+        cmds = [self._command(q, action, vel, i, return_q) for i in range(len(obs))]
+        for h, o, c in zip(hist, obs, cmds, strict=True):
+            h.push(o, c.velocity)
+        return cmds

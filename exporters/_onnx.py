@@ -1,0 +1,249 @@
+"""torch decision module -> one ONNX planner graph with the versioned spec in ``metadata_props``.
+
+The trainer's ``DecisionModule`` is the whole decision (features, obstacle ordering, lookahead,
+reward, value network, argmax); this module only traces it, cleans the graph up and attaches
+the :class:`cdplan.runtime.ModelSpec` JSON. Nothing of the decision is re-implemented here.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import io
+import os
+import tempfile
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from cdplan._version import __version__
+from cdplan.runtime._model_spec import METADATA_KEY, OUTPUT_NAMES, ModelSpec, graph_input_names
+from cdplan.runtime._spec import StateSpec
+
+#: Shapes of the example inputs used for tracing; not 0/1 so nothing gets specialised on them.
+_TRACE_BATCH = 2
+_TRACE_ROWS = 3
+
+
+def sha256_file(path: str | os.PathLike[str]) -> str:
+    """Hex sha256 of a file (checkpoint provenance, model cards)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temp file in the same folder and ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def module_spec(module: Any) -> tuple[str, str, StateSpec, float, float]:
+    """Read (backbone, state name, StateSpec, dt, gamma) off a decision module; check its names."""
+    missing = [a for a in ("backbone", "state", "spec", "dt", "gamma") if not hasattr(module, a)]
+    if missing:
+        raise ValueError(
+            f"module: expected a cdplan decision module with attributes backbone, state, spec, "
+            f"dt, gamma; {type(module).__name__} lacks {missing}"
+        )
+    spec = module.spec
+    if not isinstance(spec, StateSpec):
+        raise ValueError(f"module.spec: expected a cdplan.runtime.StateSpec, got {spec!r}")
+    expected = graph_input_names(spec)
+    got = tuple(getattr(module, "input_names", expected))
+    if got != expected:
+        raise ValueError(
+            f"module.input_names: expected {list(expected)} for {spec}, got {list(got)}"
+        )
+    outs = tuple(getattr(module, "output_names", OUTPUT_NAMES))
+    if outs != OUTPUT_NAMES:
+        raise ValueError(f"module.output_names: expected {list(OUTPUT_NAMES)}, got {list(outs)}")
+    return str(module.backbone), str(module.state), spec, float(module.dt), float(module.gamma)
+
+
+def example_inputs(spec: StateSpec, *, batch: int, rows: int, seed: int = 0) -> tuple:
+    """Plausible random inputs (torch tensors) in graph-input order, for tracing and smoke runs."""
+    import torch
+
+    g = torch.Generator().manual_seed(seed)
+
+    def robot() -> torch.Tensor:
+        r = torch.rand(batch, 8, generator=g) * 8.0 - 4.0
+        r[:, 6] = 1.0  # v_pref
+        r[:, 7] = 0.3  # radius
+        return r
+
+    def obstacles() -> tuple[torch.Tensor, torch.Tensor]:
+        o = torch.rand(batch, rows, 5, generator=g) * 8.0 - 4.0
+        o[..., 4] = 0.3
+        return o, torch.ones(batch, rows)
+
+    args: list[torch.Tensor] = [robot(), *obstacles()]
+    for _ in spec.history_obs_lags:
+        args += [robot(), *obstacles()]
+    for _ in spec.history_action_lags:
+        args.append(torch.rand(batch, 2, generator=g) - 0.5)
+    return tuple(args)
+
+
+def _dynamic_axes(spec: StateSpec, fixed_obstacles: int | None) -> dict[str, dict[int, str]]:
+    axes: dict[str, dict[int, str]] = {}
+    for name in graph_input_names(spec):
+        axes[name] = {0: "batch"}
+        if fixed_obstacles is None and name.startswith("obstacle"):
+            suffix = name.rsplit("_lag", 1)[1] if "_lag" in name else ""
+            axes[name][1] = f"n_obstacles{'_lag' + suffix if suffix else ''}"
+    for name in OUTPUT_NAMES:
+        axes[name] = {0: "batch"}
+    return axes
+
+
+def _optimize(model: Any) -> Any:
+    """Standard-ONNX clean-up (constant folding, dead nodes); never ORT-specific fused ops, so
+    the file stays portable (C++ ORT, other runtimes, onnx.reference)."""
+    import onnxscript.optimizer
+
+    try:
+        return onnxscript.optimizer.optimize(model)
+    except Exception as exc:  # an optimizer failure must not lose a correct export
+        warnings.warn(
+            f"onnxscript optimizer failed, keeping the unoptimised graph: {exc}", stacklevel=2
+        )
+        return model
+
+
+def provenance(checkpoint: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """Versions, date and (when given) the source checkpoint's path and sha256."""
+    import onnx
+    import torch
+
+    out: dict[str, Any] = {
+        "cdplan_version": __version__,
+        "torch_version": torch.__version__,
+        "onnx_version": onnx.__version__,
+        "exported_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+    if checkpoint is not None:
+        out["source_checkpoint"] = str(checkpoint)
+        out["source_checkpoint_sha256"] = sha256_file(checkpoint)
+    return out
+
+
+def set_spec_metadata(model: Any, spec: ModelSpec) -> None:
+    """Replace the :data:`METADATA_KEY` entry of an ``onnx.ModelProto`` with ``spec``."""
+    keep = [p for p in model.metadata_props if p.key != METADATA_KEY]
+    del model.metadata_props[:]
+    model.metadata_props.extend(keep)
+    entry = model.metadata_props.add()
+    entry.key = METADATA_KEY
+    entry.value = spec.to_json()
+
+
+def export_onnx(
+    module: Any,
+    path: str | os.PathLike[str],
+    *,
+    metadata: Mapping[str, Any] | None = None,
+    opset: int = 17,
+    fixed_obstacles: int | None = None,
+    optimize: bool = True,
+) -> ModelSpec:
+    """Export ``module`` (the trainer's ``DecisionModule``) to ``path`` as one ONNX graph.
+
+    The graph has a dynamic batch axis and dynamic obstacle counts (N = 0 legal), or, with
+    ``fixed_obstacles=K``, exactly K obstacle rows per input (pad with mask 0; for accelerators
+    that need static shapes; the batch axis stays dynamic). ``metadata`` may hold ``training``
+    (scenario, config), ``provenance`` (merged over :func:`provenance`), ``checkpoint`` (path of
+    the source checkpoint: its sha256 is recorded), ``radius`` and ``v_pref`` defaults.
+    ``onnx.checker`` runs on the result; the file is written atomically. Returns the spec
+    written into ``metadata_props[`` :data:`~cdplan.runtime.METADATA_KEY` ``]``.
+    """
+    import onnx
+    import torch
+
+    if opset < 17:
+        raise ValueError(f"opset: expected >= 17, got {opset}")
+    if fixed_obstacles is not None and (
+        isinstance(fixed_obstacles, bool)
+        or not isinstance(fixed_obstacles, int)
+        or fixed_obstacles < 1
+    ):
+        raise ValueError(
+            f"fixed_obstacles: expected None or an integer >= 1, got {fixed_obstacles!r}"
+        )
+    meta = dict(metadata or {})
+    unknown = sorted(set(meta) - {"training", "provenance", "checkpoint", "radius", "v_pref"})
+    if unknown:
+        raise ValueError(
+            f"metadata: unknown keys {unknown}; expected training, provenance, checkpoint, "
+            f"radius, v_pref"
+        )
+    backbone, state_name, state, dt, gamma = module_spec(module)
+    prov = provenance(meta.get("checkpoint"))
+    prov.update(meta.get("provenance") or {})
+    spec = ModelSpec(
+        backbone=backbone,
+        state_name=state_name,
+        state=state,
+        dt=dt,
+        gamma=gamma,
+        radius=float(meta.get("radius", getattr(module, "radius", 0.3))),
+        v_pref=float(meta.get("v_pref", getattr(module, "v_pref", 1.0))),
+        fixed_obstacles=fixed_obstacles,
+        training=dict(meta.get("training") or {}),
+        provenance=prov,
+    )
+    rows = fixed_obstacles if fixed_obstacles is not None else _TRACE_ROWS
+    args = example_inputs(state, batch=_TRACE_BATCH, rows=rows)
+    was_training = module.training
+    module.eval()
+    buf = io.BytesIO()
+    try:
+        with torch.no_grad(), warnings.catch_warnings():
+            # The legacy exporter warns about its own deprecation and about LSTM batch sizes
+            # (our LSTM states are created inside the graph from the batch size, so it is safe).
+            warnings.simplefilter("ignore")
+            torch.onnx.export(
+                module,
+                args,
+                buf,
+                input_names=list(spec.input_names),
+                output_names=list(OUTPUT_NAMES),
+                dynamic_axes=_dynamic_axes(state, fixed_obstacles),
+                opset_version=opset,
+                do_constant_folding=True,
+                dynamo=False,
+            )
+    finally:
+        module.train(was_training)
+    model = onnx.load_from_string(buf.getvalue())
+    traced = tuple(i.name for i in model.graph.input)
+    if traced != spec.input_names:
+        unused = [n for n in spec.input_names if n not in traced]
+        raise ValueError(
+            f"module: the traced graph has inputs {list(traced)}, but state {state_name!r} needs "
+            f"{list(spec.input_names)}; the module ignores {unused}"
+        )
+    if optimize:
+        model = _optimize(model)
+    model.producer_name = "cdplan.exporters"
+    model.producer_version = __version__
+    model.doc_string = (
+        f"cdplan planner graph: {backbone} / state {state_name}; inputs {list(spec.input_names)};"
+        f" outputs q [B,81], action [B], velocity [B,2] (world frame, m/s)"
+    )
+    set_spec_metadata(model, spec)
+    onnx.checker.check_model(model, full_check=True)
+    atomic_write_bytes(path, model.SerializeToString())
+    return spec

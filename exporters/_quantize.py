@@ -1,0 +1,44 @@
+"""int8 dynamic quantization of a planner graph (``onnxruntime.quantization.quantize_dynamic``).
+
+Weights of MatMul / LSTM nodes become int8, activations are quantized on the fly. The result
+uses onnxruntime's ``com.microsoft`` quantized ops, so it runs in onnxruntime (C++ too) but not
+in other ONNX runtimes; its spec says ``"quantization": "int8-dynamic"``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+from pathlib import Path
+
+from cdplan.runtime._model_spec import METADATA_KEY, ModelSpec
+
+from ._onnx import atomic_write_bytes, set_spec_metadata
+
+QUANTIZATION_INT8 = "int8-dynamic"
+
+
+def quantize_int8(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> ModelSpec:
+    """Write the int8 dynamically quantized version of graph ``src`` to ``dst`` (atomically)."""
+    import onnx
+    from onnxruntime.quantization import QuantType, quantize_dynamic
+
+    model = onnx.load(str(src))
+    meta = {p.key: p.value for p in model.metadata_props}
+    if METADATA_KEY not in meta:
+        raise ValueError(f"src: {str(src)!r} has no {METADATA_KEY!r} metadata; not a planner graph")
+    spec = dataclasses.replace(
+        ModelSpec.from_json(meta[METADATA_KEY]), quantization=QUANTIZATION_INT8
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "q.onnx"
+        quantize_dynamic(str(src), str(out), weight_type=QuantType.QInt8)
+        qmodel = onnx.load(str(out))
+    set_spec_metadata(qmodel, spec)
+    qmodel.producer_name = model.producer_name
+    qmodel.producer_version = model.producer_version
+    qmodel.doc_string = model.doc_string + " (int8 dynamic quantization)"
+    onnx.checker.check_model(qmodel)
+    atomic_write_bytes(dst, qmodel.SerializeToString())
+    return spec

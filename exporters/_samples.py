@@ -1,0 +1,154 @@
+"""Observations (with history) for parity checks: random states and simulator rollouts.
+
+A :class:`Sample` is everything one graph row needs: the current observation, the past
+observations for ``StateSpec.history_obs_lags`` and the past actions for
+``StateSpec.history_action_lags``. Simulator samples take their history from a real
+:class:`~cdplan.runtime.HistoryBuffer` (first-tick rule included); random samples draw it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from cdplan.runtime import HistoryBuffer, Observation, StateSpec, action_set
+from cdplan.runtime._model_spec import graph_input_names
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One decision input: ``obs``, ``past_obs[i]`` for ``history_obs_lags[i]``, ``past_actions[j]``
+    (m/s, world frame) for ``history_action_lags[j]``; ``source`` is ``"random"`` or ``"sim"``."""
+
+    obs: Observation
+    past_obs: tuple[Observation, ...]
+    past_actions: tuple[np.ndarray, ...]
+    source: str
+
+
+def _random_obs(rng: np.random.Generator, n: int) -> Observation:
+    v_pref = rng.uniform(0.5, 1.5)
+    pos = rng.uniform(-5.0, 5.0, 2)
+    # a tenth of the states sit within a robot radius of the goal (success branch of R)
+    goal = pos + rng.uniform(-0.3, 0.3, 2) if rng.random() < 0.1 else rng.uniform(-5.0, 5.0, 2)
+    speed = rng.uniform(0.0, v_pref)
+    heading = rng.uniform(0.0, 2.0 * np.pi)
+    # half of the obstacles crowd the robot (collision / discomfort branches of R)
+    near = rng.random(n) < 0.5
+    centre = np.where(near[:, None], pos, 0.0)
+    spread = np.where(near[:, None], 1.5, 5.0)
+    opos = centre + rng.uniform(-1.0, 1.0, (n, 2)) * spread
+    ovel = rng.uniform(-1.0, 1.0, (n, 2))
+    orad = rng.uniform(0.2, 0.4, (n, 1))
+    return Observation.create(
+        robot_pos=pos,
+        robot_vel=[speed * np.cos(heading), speed * np.sin(heading)],
+        goal=goal,
+        v_pref=v_pref,
+        radius=rng.uniform(0.2, 0.4),
+        obstacles=np.concatenate([opos, ovel, orad], axis=1),
+    )
+
+
+def random_samples(
+    spec: StateSpec, count: int, *, seed: int = 0, max_obstacles: int = 20
+) -> list[Sample]:
+    """``count`` random states with 0..max_obstacles obstacles and random history."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        obs = _random_obs(rng, int(rng.integers(0, max_obstacles + 1)))
+        past = tuple(
+            _random_obs(rng, int(rng.integers(0, max_obstacles + 1))) for _ in spec.history_obs_lags
+        )
+        acts = tuple(
+            action_set(obs.v_pref)[int(rng.integers(0, 81))] for _ in spec.history_action_lags
+        )
+        out.append(Sample(obs=obs, past_obs=past, past_actions=acts, source="random"))
+    return out
+
+
+def sim_samples(
+    spec: StateSpec,
+    count: int,
+    *,
+    seed: int = 0,
+    obstacles: tuple[int, int] = (0, 20),
+    scenario: str = "circle-crossing",
+) -> list[Sample]:
+    """``count`` observations from simulator episodes (random actions, a random obstacle count
+    per episode in ``obstacles``), with history kept by a :class:`HistoryBuffer`."""
+    from cdplan.sim import make_env
+
+    rng = np.random.default_rng(seed)
+    hist = HistoryBuffer(
+        max_obs_lag=max(spec.history_obs_lags, default=0),
+        max_action_lag=max(spec.history_action_lags, default=0),
+    )
+    out: list[Sample] = []
+    episode = 0
+    while len(out) < count:
+        n = int(rng.integers(obstacles[0], obstacles[1] + 1))
+        env = make_env(scenario=scenario, obstacles=n, action_mode="velocity")
+        raw, _ = env.reset(seed=seed * 100_003 + episode)
+        episode += 1
+        hist.reset()
+        done = False
+        while not done and len(out) < count:
+            obs = Observation.create(**raw)
+            hist.begin(obs)
+            out.append(
+                Sample(
+                    obs=obs,
+                    past_obs=tuple(hist.past_observation(k) for k in spec.history_obs_lags),
+                    past_actions=tuple(hist.past_action(m) for m in spec.history_action_lags),
+                    source="sim",
+                )
+            )
+            velocity = action_set(obs.v_pref)[int(rng.integers(0, 81))]
+            hist.push(obs, velocity)
+            raw, _, terminated, truncated, _ = env.step(velocity.astype(np.float32))
+            done = terminated or truncated
+        env.close()
+    return out
+
+
+def _put(arrays: dict[str, np.ndarray], i: int, o: Observation, suffix: str) -> None:
+    arrays["robot" + suffix][i] = o.robot_vector()
+    n = o.n_obstacles
+    arrays["obstacles" + suffix][i, :n] = o.obstacles
+    arrays["obstacle_mask" + suffix][i, :n] = 1.0
+
+
+def pack(samples: Sequence[Sample], spec: StateSpec, *, rows: int | None = None) -> dict:
+    """Graph inputs (float32 numpy, keyed by input name) for a batch of samples; obstacles are
+    padded to the batch maximum (or to ``rows`` for a fixed-shape graph) with mask 0."""
+    b = len(samples)
+
+    def width(counts: list[int]) -> int:
+        m = max(counts, default=0)
+        if rows is None:
+            return m
+        if m > rows:
+            raise ValueError(f"rows: a sample has {m} obstacles, more than the fixed {rows}")
+        return rows
+
+    widths = {"": width([s.obs.n_obstacles for s in samples])}
+    for j, k in enumerate(spec.history_obs_lags):
+        widths[f"_lag{k}"] = width([s.past_obs[j].n_obstacles for s in samples])
+    arrays: dict[str, np.ndarray] = {}
+    for suffix, w in widths.items():
+        arrays["robot" + suffix] = np.zeros((b, 8), np.float32)
+        arrays["obstacles" + suffix] = np.zeros((b, w, 5), np.float32)
+        arrays["obstacle_mask" + suffix] = np.zeros((b, w), np.float32)
+    for m in spec.history_action_lags:
+        arrays[f"action_lag{m}"] = np.zeros((b, 2), np.float32)
+    for i, s in enumerate(samples):
+        _put(arrays, i, s.obs, "")
+        for j, k in enumerate(spec.history_obs_lags):
+            _put(arrays, i, s.past_obs[j], f"_lag{k}")
+        for j, m in enumerate(spec.history_action_lags):
+            arrays[f"action_lag{m}"][i] = s.past_actions[j]
+    return {name: arrays[name] for name in graph_input_names(spec)}
