@@ -1,0 +1,154 @@
+"""``cdplan sim``: run a baseline robot policy over a seeded case set and report the metrics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+
+def parse_obstacles(text: str) -> int | tuple[int, int]:
+    """``"5"`` -> 5, ``"1-10"`` -> (1, 10); raises ValueError otherwise."""
+    s = str(text).strip()
+    try:
+        if "-" in s:
+            lo, hi = s.split("-", 1)
+            low, high = int(lo), int(hi)
+            if low < 0 or high < low:
+                raise ValueError
+            return (low, high)
+        n = int(s)
+        if n < 0:
+            raise ValueError
+        return n
+    except ValueError:
+        raise ValueError(
+            f"--obstacles: expected a count like 5 or a range like 1-10, got {text!r}"
+        ) from None
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "sim",
+        help="run a baseline policy (ORCA, straight-to-goal) over seeded test cases",
+        description="Run a baseline robot policy in the CrowdNav-compatible simulator over a "
+        "seeded case set and print success / collision / timeout rates, nav time and reward.",
+    )
+    p.add_argument("--policy", choices=["orca", "straight"], default="orca")
+    p.add_argument(
+        "--scenario", choices=["circle-crossing", "square-crossing"], default="circle-crossing"
+    )
+    p.add_argument(
+        "--obstacles", default="5", help="obstacle count (5) or inclusive range (1-10); default 5"
+    )
+    p.add_argument("--cases", type=int, default=500, help="number of cases (default 500)")
+    p.add_argument("--split", choices=["train", "val", "test"], default="test")
+    p.add_argument("--seed", type=int, default=0, help="case-set seed (default 0)")
+    p.add_argument(
+        "--safety-space", type=float, default=0.0, help="ORCA robot safety space in m (default 0)"
+    )
+    p.add_argument("--robot-visible", action="store_true", help="obstacles see and avoid the robot")
+    p.add_argument(
+        "--attack-prob",
+        type=float,
+        default=0.0,
+        help="position attack: probability P_D per tick (default 0: no attack)",
+    )
+    p.add_argument(
+        "--attack-delta", type=float, default=0.0, help="position attack: delta in m (default 0)"
+    )
+    p.add_argument("--json", type=Path, default=None, help="write results (and episodes) here")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write ``data`` as JSON to ``path`` via a temporary file and ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=2, allow_nan=False)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def run(args: argparse.Namespace) -> int:
+    obstacles = parse_obstacles(args.obstacles)
+    if args.cases < 1:
+        raise ValueError(f"--cases: expected >= 1, got {args.cases}")
+    if args.seed < 0:
+        raise ValueError(f"--seed: expected >= 0, got {args.seed}")
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from cdplan.sim import Attack, make_cases, make_policy, run_episodes, summarize
+
+    attack = None
+    if args.attack_prob > 0.0:
+        attack = Attack(args.attack_prob, args.attack_delta)
+    policy = make_policy(args.policy, safety_space=args.safety_space)
+    cases = make_cases(args.scenario, args.cases, obstacles, args.split, args.seed)
+    env_kwargs = {
+        "scenario": args.scenario,
+        "obstacles": obstacles,
+        "robot_visible": bool(args.robot_visible),
+    }
+    t0 = time.perf_counter()
+    records = run_episodes(
+        policy,
+        cases,
+        env_kwargs=env_kwargs,
+        attack=attack,
+        attack_seed=args.seed,
+        progress=not args.no_progress,
+        description=f"{args.policy} {args.scenario} {args.obstacles}",
+    )
+    wall = time.perf_counter() - t0
+    summary = summarize(records)
+    settings = {
+        "policy": args.policy,
+        "scenario": args.scenario,
+        "obstacles": list(obstacles) if isinstance(obstacles, tuple) else obstacles,
+        "cases": args.cases,
+        "split": args.split,
+        "seed": args.seed,
+        "safety_space": args.safety_space,
+        "robot_visible": bool(args.robot_visible),
+        "attack": None if attack is None else {"p_d": attack.p_d, "delta": attack.delta},
+    }
+
+    console = Console()
+    table = Table(
+        title=f"cdplan sim: {args.policy}, {args.scenario}, {args.obstacles} obstacles",
+        min_width=56,
+    )
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    table.add_row("cases", str(summary["cases"]))
+    table.add_row("success rate", f"{summary['success_rate']:.3f}")
+    table.add_row("collision rate", f"{summary['collision_rate']:.3f}")
+    table.add_row("timeout rate", f"{summary['timeout_rate']:.3f}")
+    nav = summary["nav_time"]
+    table.add_row("nav time (s)", "-" if nav is None else f"{nav:.2f}")
+    table.add_row("reward", f"{summary['reward']:.4f}")
+    table.add_row("wall time (s)", f"{wall:.1f}")
+    console.print(table)
+
+    if args.json is not None:
+        out = dict(summary)
+        out["settings"] = settings
+        out["wall_time_s"] = wall
+        out["episodes"] = [r.to_dict() for r in records]
+        write_json_atomic(args.json, out)
+        console.print(f"wrote {args.json}")
+    return 0
