@@ -16,6 +16,7 @@ from .._version import __version__
 #: subcommand name -> module; add a line here when adding a subcommand.
 COMMANDS: dict[str, str] = {
     "sim": "cdplan.cli._sim",
+    "view": "cdplan.cli._view",
 }
 
 

@@ -1,0 +1,193 @@
+"""Live episodes: run planners in :class:`cdplan.sim.CrowdNavEnv` and log them as tracks.
+
+Planner names (what the GUI's dropdown and ``cdplan view --planner`` accept):
+
+* ``"cd-lstm-rl"``: the bundled causal planner (CD-DRL-MP), when ``cdplan/models`` has it;
+* ``"lstm-rl"``: the bundled non-causal planner, likewise;
+* ``"orca"``, ``"straight"``: the simulator's baseline policies;
+* a path to an ``.onnx`` model exported by ``exporters``.
+
+Compare mode runs two planners on the same case in two envs. The robot is invisible to the
+obstacles (the paper's setting), so both envs move the obstacles identically; with an attack
+both tracks draw their disturbances (:class:`cdplan.sim.PositionAttack`, paper eq. 9) from
+generators seeded alike.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._episode import Episode, Frame, Track
+from ._model import ViewerModel
+
+BASELINES = ("orca", "straight")
+
+
+def bundled_planners() -> list[str]:
+    """Bundled planner names whose model file is installed (causal first)."""
+    from ..runtime import BUNDLED_MODELS, bundled_model_path
+
+    order = sorted(BUNDLED_MODELS, key=lambda n: (not n.startswith("cd-"), n))
+    return [n for n in order if bundled_model_path(n).is_file()]
+
+
+def available_planners() -> list[str]:
+    """Every planner name that can be picked right now (bundled ones only when installed)."""
+    return [*bundled_planners(), *BASELINES]
+
+
+def make_planner_policy(name: str, *, time_step: float = 0.25) -> tuple[str, Any]:
+    """(display label, policy with ``reset()`` and ``__call__(obs) -> velocity``) for a name.
+
+    Raises ``ValueError`` for an unknown name, a bundled model that is not installed, or an
+    ``.onnx`` path that does not exist.
+    """
+    from ..runtime import BUNDLED_MODELS, Planner
+    from ..sim.policies import PlannerPolicy, make_policy
+
+    name = str(name).strip()
+    if name in BASELINES:
+        return name, make_policy(name, time_step=time_step)
+    if name in BUNDLED_MODELS or name.endswith(".onnx"):
+        if name not in BUNDLED_MODELS and not Path(name).is_file():
+            raise ValueError(f"planner: no such .onnx file {name!r}")
+        try:
+            planner = Planner.load(name)
+        except FileNotFoundError as exc:
+            raise ValueError(f"planner: {exc}") from exc
+        label = name if name in BUNDLED_MODELS else Path(name).stem
+        return label, PlannerPolicy(planner, name=label)
+    raise ValueError(
+        f"planner: expected one of {available_planners()} or a path to an .onnx model, got {name!r}"
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class CaseSpec:
+    """Which case to show: the ``index``-th test case of ``make_cases(scenario, ...)``.
+
+    ``seed`` is the case-set seed (cdplan.sim's seeding scheme), ``attack_p`` the probability
+    P_D that the planner's robot position is disturbed on a tick and ``attack_delta`` (m) the
+    disturbance radius delta (paper eq. 9: uniform in [p - delta, p + delta] per axis).
+    """
+
+    scenario: str = "circle-crossing"
+    obstacles: int = 5
+    seed: int = 0
+    index: int = 0
+    split: str = "test"
+    attack_p: float = 0.0
+    attack_delta: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.obstacles, (int, np.integer)) or self.obstacles < 0:
+            raise ValueError(f"obstacles: expected an integer >= 0, got {self.obstacles!r}")
+        if int(self.seed) < 0 or int(self.index) < 0:
+            raise ValueError(f"seed/index: expected >= 0, got {self.seed}, {self.index}")
+        if not (0.0 <= float(self.attack_p) <= 1.0):
+            raise ValueError(f"attack_p: expected a probability in [0, 1], got {self.attack_p}")
+        if not (float(self.attack_delta) >= 0.0 and math.isfinite(float(self.attack_delta))):
+            raise ValueError(
+                f"attack_delta: expected a finite value >= 0 m, got {self.attack_delta}"
+            )
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "obstacles": int(self.obstacles),
+            "seed": int(self.seed),
+            "index": int(self.index),
+            "split": self.split,
+            "attack_p": float(self.attack_p),
+            "attack_delta": float(self.attack_delta),
+        }
+
+
+class SimRunner:
+    """Steps one policy in one env and appends a :class:`Frame` per tick to ``track``.
+
+    ``env`` is a :class:`cdplan.sim.CrowdNavEnv`, possibly wrapped in
+    :class:`cdplan.sim.PositionAttack`: the policy gets the (maybe attacked) observation, the
+    frame keeps the true state (read from ``env.unwrapped``) and, on attacked ticks, the robot
+    position the planner was given.
+    """
+
+    def __init__(self, *, env: Any, case: Any, policy: Any, name: str) -> None:
+        self.env = env
+        self.policy = policy
+        obs, _ = env.reset(options={"case": case})
+        policy.reset()
+        self.track = Track(
+            name=name,
+            goal=np.asarray(env.unwrapped.goal, dtype=np.float64),
+            radius=float(obs["radius"][0]),
+            v_pref=float(obs["v_pref"][0]),
+        )
+        self._append(obs, reward=0.0)
+
+    def _append(self, obs: Mapping[str, np.ndarray], *, reward: float) -> None:
+        """Log the env's true state as a frame; keep ``obs`` for the next decision."""
+        self.seen = obs
+        env = self.env.unwrapped
+        crowd = env.crowd
+        if crowd.n:
+            obst = np.concatenate([crowd.positions, crowd.velocities, crowd.radii[:, None]], 1)
+        else:
+            obst = np.zeros((0, 5))
+        attacked = bool(getattr(self.env, "attacked", False))
+        self.track.frames.append(
+            Frame.create(
+                t=env.time,
+                robot_pos=env.robot_pos,
+                robot_vel=env.robot_vel,
+                obstacles=obst,
+                reward=reward,
+                perceived_pos=np.asarray(obs["robot_pos"], np.float64) if attacked else None,
+                min_distance_so_far=env.min_distance if math.isfinite(env.min_distance) else None,
+            )
+        )
+
+    def step(self) -> None:
+        """Decide on the perceived observation, step the env, log the new tick."""
+        if self.track.done:
+            return
+        velocity = self.policy(self.seen)
+        obs, reward, terminated, truncated, info = self.env.step(velocity)
+        self._append(obs, reward=float(reward))
+        if terminated or truncated:
+            self.track.outcome = str(info["outcome"])
+
+
+def live_model(
+    spec: CaseSpec, planners: Sequence[str], *, env_kwargs: Mapping[str, Any] | None = None
+) -> ViewerModel:
+    """A :class:`ViewerModel` running ``planners`` (one or two) on the case ``spec`` names."""
+    from ..sim import CrowdNavEnv, PositionAttack, make_cases
+
+    if not 1 <= len(planners) <= 2:
+        raise ValueError(f"planners: expected one or two (compare mode), got {list(planners)}")
+    kwargs = dict(env_kwargs or {})
+    (case,) = make_cases(spec.scenario, 1, spec.obstacles, spec.split, spec.seed, start=spec.index)
+    runners = []
+    for name in planners:
+        env = CrowdNavEnv(spec.scenario, spec.obstacles, **kwargs)
+        label, policy = make_planner_policy(name, time_step=env.time_step)
+        if spec.attack_p > 0 and spec.attack_delta > 0:
+            # Same attack seed for both planners: compare mode sees the same disturbances.
+            seed = spec.seed * 1_000_003 + spec.index
+            env = PositionAttack(env, p_d=spec.attack_p, delta=spec.attack_delta, seed=seed)
+        runners.append(SimRunner(env=env, case=case, policy=policy, name=label))
+    if len(runners) == 2 and runners[0].track.name == runners[1].track.name:
+        runners[1].track.name += " #2"
+    episode = Episode(
+        dt=runners[0].env.unwrapped.time_step,
+        tracks=[r.track for r in runners],
+        case={**spec.to_json(), "planners": list(planners)},
+    )
+    return ViewerModel(episode, runners)
