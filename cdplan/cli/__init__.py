@@ -17,6 +17,8 @@ from .._version import __version__
 COMMANDS: dict[str, str] = {
     "sim": "cdplan.cli._sim",
     "view": "cdplan.cli._view",
+    "mavlink": "cdplan.cli._mavlink",
+    "mock-autopilot": "cdplan.cli._mock_autopilot",
 }
 
 
