@@ -77,40 +77,45 @@ def sim_samples(
     seed: int = 0,
     obstacles: tuple[int, int] = (0, 20),
     scenario: str = "circle-crossing",
+    per_episode: int = 25,
 ) -> list[Sample]:
     """``count`` observations from simulator episodes (random actions, a random obstacle count
-    per episode in ``obstacles``), with history kept by a :class:`HistoryBuffer`."""
-    from cdplan.sim import make_env
+    per episode in ``obstacles``, at most ``per_episode`` ticks each so that many scenes are
+    seen), with history kept by a :class:`HistoryBuffer` (first-tick rule included)."""
+    from cdplan.sim import CrowdNavEnv
 
     rng = np.random.default_rng(seed)
     hist = HistoryBuffer(
         max_obs_lag=max(spec.history_obs_lags, default=0),
         max_action_lag=max(spec.history_action_lags, default=0),
     )
+    env = CrowdNavEnv(scenario=scenario, obstacles=tuple(obstacles), action_mode="velocity")
     out: list[Sample] = []
     episode = 0
-    while len(out) < count:
-        n = int(rng.integers(obstacles[0], obstacles[1] + 1))
-        env = make_env(scenario=scenario, obstacles=n, action_mode="velocity")
-        raw, _ = env.reset(seed=seed * 100_003 + episode)
-        episode += 1
-        hist.reset()
-        done = False
-        while not done and len(out) < count:
-            obs = Observation.create(**raw)
-            hist.begin(obs)
-            out.append(
-                Sample(
-                    obs=obs,
-                    past_obs=tuple(hist.past_observation(k) for k in spec.history_obs_lags),
-                    past_actions=tuple(hist.past_action(m) for m in spec.history_action_lags),
-                    source="sim",
+    try:
+        while len(out) < count:
+            raw, _ = env.reset(seed=seed * 100_003 + episode)
+            episode += 1
+            hist.reset()
+            done = False
+            ticks = 0
+            while not done and len(out) < count and ticks < per_episode:
+                ticks += 1
+                obs = Observation.create(**raw)
+                hist.begin(obs)
+                out.append(
+                    Sample(
+                        obs=obs,
+                        past_obs=tuple(hist.past_observation(k) for k in spec.history_obs_lags),
+                        past_actions=tuple(hist.past_action(m) for m in spec.history_action_lags),
+                        source="sim",
+                    )
                 )
-            )
-            velocity = action_set(obs.v_pref)[int(rng.integers(0, 81))]
-            hist.push(obs, velocity)
-            raw, _, terminated, truncated, _ = env.step(velocity.astype(np.float32))
-            done = terminated or truncated
+                velocity = action_set(obs.v_pref)[int(rng.integers(0, 81))]
+                hist.push(obs, velocity)
+                raw, _, terminated, truncated, _ = env.step(velocity)
+                done = terminated or truncated
+    finally:
         env.close()
     return out
 

@@ -103,7 +103,8 @@ class ModelSpec:
             raise ValueError(
                 f"model spec: field 'gamma' expected a number in (0, 1], got {self.gamma}"
             )
-        if self.fixed_obstacles is not None and self.fixed_obstacles < 1:
+        k = self.fixed_obstacles
+        if k is not None and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
             raise ValueError(
                 f"model spec: field 'fixed_obstacles' expected null or an integer >= 1, "
                 f"got {self.fixed_obstacles}"
