@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from . import _protocol as P
-from ._connection import Endpoint, open_link, parse_connection, setup_signing
+from ._connection import Endpoint, bound_port, open_link, parse_connection, setup_signing
 from ._frames import PlannerFrame, ned_from_world, world_from_ned
 from ._obstacles import ObstacleTracker
 from ._planners import PlannerLike
@@ -232,6 +232,7 @@ class MavlinkBridge:
         self._rows: list[tuple] = []
         self._min_sep: float | None = None
         self._obstacle_keys: set[str] = set()
+        self._obstacle_alt = np.zeros(0)
 
     # ================================================================== public
     @property
@@ -519,7 +520,11 @@ class MavlinkBridge:
 
     def _wait_vehicle(self) -> None:
         cfg = self.config
-        self._event(f"waiting for the heartbeat of system {cfg.vehicle_sysid} on {cfg.connection}")
+        where = cfg.connection
+        port = bound_port(self.link)
+        if self.endpoint.scheme in ("udpin", "tcpin") and port is not None:
+            where = f"{self.endpoint.scheme}:{self.endpoint.host}:{port}"
+        self._event(f"waiting for the heartbeat of system {cfg.vehicle_sysid} on {where}")
         ok = self._spin(cfg.connect_timeout_s, until=lambda: self._own.autopilot is not None)
         if not ok:
             extra = ""
@@ -769,6 +774,7 @@ class MavlinkBridge:
         own_down = None if self._own.pos_ned is None else float(self._own.pos_ned[2])
         tracks = self._tracker.tracks(now, own_down)
         out = np.zeros((len(tracks), 5))
+        self._obstacle_alt = np.array([-t.pos_ned[2] for t in tracks], dtype=np.float64)
         for i, t in enumerate(tracks):
             self._obstacle_keys.add(t.key)
             out[i, :2] = frame.pos_world(t.pos_ned)
@@ -808,7 +814,7 @@ class MavlinkBridge:
                     float(row[1]),
                     float(row[2]),
                     float(row[3]),
-                    alt,
+                    float(self._obstacle_alt[i]),
                     float(row[4]),
                 )
             )

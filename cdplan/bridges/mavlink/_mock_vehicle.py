@@ -2,10 +2,11 @@
 
 Conventions reproduced (DESIGN.md section 7):
 
-* **PX4**: OFFBOARD (main mode 6) is refused (``MAV_RESULT_TEMPORARILY_REJECTED``) until velocity
-  setpoints stream faster than 2 Hz; in OFFBOARD, no setpoint for ``COM_OF_LOSS_T`` (1 s) falls
-  back to AUTO.LOITER (hold). Arming is allowed in any mode; the vehicle follows velocity
-  setpoints (also vertically, so it can take off with them) while armed in OFFBOARD.
+* **PX4**: OFFBOARD (main mode 6) is refused (``MAV_RESULT_TEMPORARILY_REJECTED``) unless a
+  setpoint arrived within the last 0.5 s (the 2 Hz minimum stream); in OFFBOARD, no setpoint
+  for ``COM_OF_LOSS_T`` (1 s) falls back to AUTO.LOITER (hold). Arming is allowed in any
+  mode; the vehicle follows velocity setpoints (also vertically, so it can take off with them)
+  while armed in OFFBOARD.
 * **ArduPilot Copter**: GUIDED (mode 4); arming in GUIDED; velocity setpoints act only once
   airborne after MAV_CMD_NAV_TAKEOFF (refused with ``MAV_RESULT_FAILED`` unless armed in GUIDED);
   no setpoint for ``GUID_TIMEOUT`` (3 s) stops the vehicle (zero velocity, stays in GUIDED).
@@ -19,7 +20,6 @@ Kinematics: velocity follows the target with a first-order lag ``tau`` (s); the 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,7 +62,6 @@ class MockVehicle:
             P.px4_custom_mode(P.PX4_MAIN_POSCTL) if self.flavor == "px4" else P.APM_LOITER
         )
         self._target_vel = np.zeros(3)
-        self._setpoint_times: deque[float] = deque(maxlen=8)
         self._last_setpoint = -math.inf
         self._takeoff_alt: float | None = None  # climbing to this (m) under a takeoff command
         self._airborne_ok = False  # ArduPilot: takeoff done, velocity setpoints act
@@ -131,13 +130,13 @@ class MockVehicle:
 
     # ------------------------------------------------------------------ inputs
     def setpoint_streaming(self) -> bool:
-        """PX4's offboard precondition: setpoints arriving faster than 2 Hz right now."""
-        recent = [t for t in self._setpoint_times if self.now - t <= 1.0]
-        return len(recent) > P.PX4_OFFBOARD_MIN_RATE_HZ and self.now - self._last_setpoint < 0.5
+        """PX4's offboard precondition: a setpoint within the last 0.5 s (the period of the
+        2 Hz minimum stream). PX4 itself checks the freshness of ``offboard_control_mode``,
+        which is why a client may send one setpoint and switch right away (MAVSDK does)."""
+        return self.now - self._last_setpoint < 1.0 / P.PX4_OFFBOARD_MIN_RATE_HZ
 
     def on_velocity_setpoint(self, vel_ned: np.ndarray) -> None:
         """A SET_POSITION_TARGET_LOCAL_NED with the velocity-only mask (already validated)."""
-        self._setpoint_times.append(self.now)
         self._last_setpoint = self.now
         v = np.asarray(vel_ned, dtype=np.float64)
         if not np.all(np.isfinite(v)):
