@@ -35,9 +35,13 @@ SPEEDS = (0.25, 8.0)
 
 
 def _fmt_metrics(name: str, m: TrackMetrics, ghost: bool) -> str:
+    """Two markdown lines for one track: who and the outcome, then the numbers."""
     dmin = "-" if math.isinf(m.min_distance_m) else f"{m.min_distance_m:.2f} m"
     who = f"{name} (ghost)" if ghost else name
-    return f"| {who} | {m.outcome} | {m.time_s:.2f} s | {dmin} | {m.discounted_reward:+.3f} |"
+    return (
+        f"**{who}**: {m.outcome}  \n"
+        f"time {m.time_s:.2f} s · min dist {dmin} · disc. reward {m.discounted_reward:+.3f}"
+    )
 
 
 class ViewerApp:

@@ -211,6 +211,7 @@ class SceneView:
         for lab in self._obstacle_labels:
             lab.remove()
         self._obstacle_labels = []
+        self.handles["obstacle_labels"] = self._obstacle_labels
         self._n_obstacles = n
         if n == 0:
             return
@@ -240,8 +241,8 @@ class SceneView:
     def clear(self) -> None:
         """Remove every node this view created."""
         for h in self._robot_handles:
-            for node in h.values():
-                node.remove()
+            for key in ("frame", "goal", "perceived"):  # removing a parent removes its children
+                h[key].remove()
         for lab in self._obstacle_labels:
             lab.remove()
         for key in ("grid", "trails", "arrows", "obstacles"):
