@@ -1,6 +1,8 @@
 """int8 dynamic quantization of a planner graph (``onnxruntime.quantization.quantize_dynamic``).
 
-Weights of MatMul / LSTM nodes become int8, activations are quantized on the fly. The result
+Weights of MatMul / LSTM nodes become int8 (per output channel, which kept more actions equal
+to the float graph than per-tensor scales in our measurements), activations are quantized on the
+fly. The result
 uses onnxruntime's ``com.microsoft`` quantized ops, so it runs in onnxruntime (C++ too) but not
 in other ONNX runtimes; its spec says ``"quantization": "int8-dynamic"``.
 """
@@ -8,6 +10,7 @@ in other ONNX runtimes; its spec says ``"quantization": "int8-dynamic"``.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import os
 import tempfile
 from pathlib import Path
@@ -33,7 +36,13 @@ def quantize_int8(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> M
     )
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "q.onnx"
-        quantize_dynamic(str(src), str(out), weight_type=QuantType.QInt8)
+        # quantize_dynamic logs an advice through the root logger, which would configure
+        # logging for the caller's process; silence it for the duration of the call.
+        logging.disable(logging.WARNING)
+        try:
+            quantize_dynamic(str(src), str(out), weight_type=QuantType.QInt8, per_channel=True)
+        finally:
+            logging.disable(logging.NOTSET)
         qmodel = onnx.load(str(out))
     set_spec_metadata(qmodel, spec)
     qmodel.producer_name = model.producer_name

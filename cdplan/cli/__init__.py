@@ -19,6 +19,8 @@ COMMANDS: dict[str, str] = {
     "view": "cdplan.cli._view",
     "mavlink": "cdplan.cli._mavlink",
     "mock-autopilot": "cdplan.cli._mock_autopilot",
+    "export": "cdplan.cli._export",
+    "demo": "cdplan.cli._demo",
 }
 
 

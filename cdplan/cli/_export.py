@@ -1,0 +1,117 @@
+"""``cdplan export``: a trained run (or checkpoint) -> one verified ONNX planner graph."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "export",
+        help="export a trained run to an ONNX planner graph and verify it",
+        description=(
+            "Export the trained decision module of a run directory (model.pt, else "
+            "checkpoint.pt) or of a .pt file to one ONNX graph with the versioned cdplan spec "
+            "in its metadata; run onnx.checker; check parity against torch on simulator and "
+            "random observations; time Planner.step; optionally quantize to int8. Prints the "
+            "report; exits 1 when parity fails. Needs the [train] extra."
+        ),
+    )
+    p.add_argument("source", metavar="RUN_OR_CHECKPOINT", help="run directory or .pt file")
+    p.add_argument("-o", "--output", required=True, help="path of the .onnx file to write")
+    p.add_argument(
+        "--quantize",
+        choices=["int8"],
+        default=None,
+        help="also write an int8 dynamically quantized graph as <output stem>.int8.onnx and "
+        "report its action agreement with the float graph and its speed",
+    )
+    p.add_argument(
+        "--fixed-obstacles",
+        type=int,
+        default=None,
+        metavar="K",
+        help="fixed-shape variant: every obstacle input has exactly K rows (pad with mask 0) "
+        "for accelerators without dynamic shapes; default: dynamic obstacle count",
+    )
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=1000,
+        help="parity observations, half from simulator rollouts, half random (default 1000)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the parity observations")
+    p.add_argument("--opset", type=int, default=17, help="ONNX opset (>= 17, default 17)")
+    p.add_argument("--json", metavar="PATH", default=None, help="also write the report as JSON")
+
+
+def _print_report(report: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    par = report["parity"]
+    sources = ", ".join(f"{k} {v['samples']}" for k, v in par["by_source"].items())
+    t = Table(title=f"cdplan export: {report['output']}", show_header=False)
+    t.add_row("model", f"{report['backbone']} / state {report['state']}")
+    t.add_row("inputs", ", ".join(report["inputs"]))
+    t.add_row(
+        "obstacles",
+        "dynamic" if report["fixed_obstacles"] is None else f"fixed {report['fixed_obstacles']}",
+    )
+    t.add_row("sha256", report["sha256"])
+    t.add_row(
+        "source",
+        f"{report['source_checkpoint']} (sha256 {report['source_checkpoint_sha256'][:16]}...)",
+    )
+    t.add_row(
+        "parity samples",
+        f"{par['samples']} ({sources})",
+    )
+    t.add_row("max |q torch - q onnx|", f"{par['max_q_diff']:.3g}")
+    t.add_row("identical actions", f"{par['identical_actions']:.4f}")
+    t.add_row(
+        "near-ties (top-2 gap < 1e-5)", f"{par['ties']} (of which differ: {par['tie_mismatches']})"
+    )
+    t.add_row("non-tie disagreements", str(par["mismatches"]))
+    s = report["step_ms_n10"]
+    t.add_row("Planner.step, n=10, 1 thread", f"median {s['median']:.3f} ms, p99 {s['p99']:.3f} ms")
+    if "int8" in report:
+        q = report["int8"]
+        a = q["against_float"]
+        t.add_row("int8 graph", q["output"])
+        t.add_row(
+            "int8 action agreement",
+            f"{a['identical_actions']:.4f} (max |q diff| {a['max_q_diff']:.3g})",
+        )
+        t.add_row(
+            "int8 step, n=10",
+            f"median {q['step_ms_n10']['median']:.3f} ms ({q['speedup']:.2f}x float)",
+        )
+    t.add_row("parity", "[green]OK[/green]" if report["ok"] else "[red]FAILED[/red]")
+    Console().print(t)
+
+
+def run(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from exporters._onnx import atomic_write_bytes
+    from exporters._pipeline import export_run
+
+    console = Console(stderr=True)
+    with console.status("exporting") as status:
+        report = export_run(
+            args.source,
+            args.output,
+            quantize=args.quantize,
+            fixed_obstacles=args.fixed_obstacles,
+            samples=args.samples,
+            seed=args.seed,
+            opset=args.opset,
+            log=lambda msg: status.update(msg),
+        )
+    _print_report(report)
+    if args.json:
+        atomic_write_bytes(args.json, (json.dumps(report, indent=2) + "\n").encode())
+    return 0 if report["ok"] else 1

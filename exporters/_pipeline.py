@@ -1,0 +1,138 @@
+"""The whole export of a training run: load, export, check, verify parity, time, quantize.
+
+:func:`export_run` is what ``cdplan export`` runs; it returns a JSON-able report.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from ._onnx import export_onnx, sha256_file
+from ._parity import compare, onnx_runner, verify_parity
+from ._quantize import quantize_int8
+from ._samples import Sample, random_samples, sim_samples
+from ._speed import step_latency_ms
+
+#: Keys of a run's summary.json copied into the graph's ``training`` metadata.
+_SUMMARY_KEYS = ("seed", "seeds", "wall_time", "wall_time_s", "episodes", "validation", "preset")
+
+
+def resolve_checkpoint(source: str | os.PathLike[str]) -> Path:
+    """The file a run directory's trained module is loaded from (``model.pt``, else
+    ``checkpoint.pt``), or ``source`` itself when it is a file."""
+    p = Path(source)
+    if p.is_dir():
+        for name in ("model.pt", "checkpoint.pt"):
+            if (p / name).is_file():
+                return p / name
+        raise ValueError(f"source: no model.pt or checkpoint.pt in run directory {str(p)!r}")
+    if not p.is_file():
+        raise ValueError(f"source: expected a run directory or a .pt file, got {str(p)!r}")
+    return p
+
+
+def training_metadata(checkpoint: Path) -> dict[str, Any]:
+    """Scenario and config of the run that produced ``checkpoint`` (its train config plus the
+    run directory's summary.json fields, when present)."""
+    import json
+
+    import torch
+
+    payload = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    cfg = payload.get("train_config") or payload.get("config") or {}
+    out: dict[str, Any] = {"config": cfg, "checkpoint_kind": checkpoint.name}
+    for key in ("scenario", "obstacles", "preset", "seed"):
+        if isinstance(cfg, dict) and key in cfg:
+            out[key] = cfg[key]
+    summary = checkpoint.parent / "summary.json"
+    if summary.is_file():
+        s = json.loads(summary.read_text())
+        out["summary"] = {k: s[k] for k in _SUMMARY_KEYS if k in s}
+    return out
+
+
+def parity_samples(spec: Any, count: int, *, seed: int = 0) -> list[Sample]:
+    """Half simulator rollouts (random actions, 0..20 obstacles), half random states."""
+    n_sim = count // 2
+    return sim_samples(spec, n_sim, seed=seed) + random_samples(spec, count - n_sim, seed=seed + 1)
+
+
+def _fits(sample: Sample, rows: int) -> bool:
+    return sample.obs.n_obstacles <= rows and all(p.n_obstacles <= rows for p in sample.past_obs)
+
+
+def export_run(
+    source: str | os.PathLike[str],
+    output: str | os.PathLike[str],
+    *,
+    quantize: str | None = None,
+    fixed_obstacles: int | None = None,
+    samples: int = 1000,
+    seed: int = 0,
+    opset: int = 17,
+    log: Callable[[str], None] = lambda msg: None,
+) -> dict[str, Any]:
+    """Export the trained module of ``source`` (run dir or .pt) to ``output`` and verify it.
+
+    With ``quantize="int8"`` the int8 graph is written beside ``output`` as ``<stem>.int8.onnx``
+    and compared with the float graph. Returns the report (also what ``cdplan export`` prints).
+    """
+    from cdplan.train import load_decision_module
+
+    if quantize not in (None, "int8"):
+        raise ValueError(f"quantize: expected None or 'int8', got {quantize!r}")
+    if samples < 1:
+        raise ValueError(f"samples: expected >= 1, got {samples}")
+    checkpoint = resolve_checkpoint(source)
+    log(f"loading {checkpoint}")
+    module = load_decision_module(checkpoint)
+    output = Path(output)
+    log(f"exporting to {output}")
+    spec = export_onnx(
+        module,
+        output,
+        metadata={"training": training_metadata(checkpoint), "checkpoint": str(checkpoint)},
+        opset=opset,
+        fixed_obstacles=fixed_obstacles,
+    )
+    report: dict[str, Any] = {
+        "output": str(output),
+        "sha256": sha256_file(output),
+        "bytes": output.stat().st_size,
+        "backbone": spec.backbone,
+        "state": spec.state_name,
+        "inputs": list(spec.input_names),
+        "fixed_obstacles": fixed_obstacles,
+        "source_checkpoint": str(checkpoint),
+        "source_checkpoint_sha256": spec.provenance["source_checkpoint_sha256"],
+    }
+    log(f"drawing {samples} parity observations (simulator + random)")
+    obs = parity_samples(module.spec, samples, seed=seed)
+    if fixed_obstacles is not None:
+        obs = [s for s in obs if _fits(s, fixed_obstacles)]
+    log("checking parity against torch")
+    parity = verify_parity(module, output, obs, rows=fixed_obstacles)
+    report["parity"] = parity.to_dict()
+    median, p99 = step_latency_ms(output, n_obstacles=min(10, fixed_obstacles or 10))
+    report["step_ms_n10"] = {"median": median, "p99": p99}
+    if quantize == "int8":
+        qpath = output.with_name(output.stem + ".int8.onnx")
+        log(f"quantizing to {qpath}")
+        quantize_int8(output, qpath)
+        agree = compare(
+            onnx_runner(output), onnx_runner(qpath), obs, module.spec, rows=fixed_obstacles
+        )
+        q_median, q_p99 = step_latency_ms(qpath, n_obstacles=min(10, fixed_obstacles or 10))
+        report["int8"] = {
+            "output": str(qpath),
+            "sha256": sha256_file(qpath),
+            "bytes": qpath.stat().st_size,
+            "against_float": agree.to_dict(),
+            "step_ms_n10": {"median": q_median, "p99": q_p99},
+            "speedup": median / q_median,
+        }
+    report["ok"] = bool(parity.ok)
+    return report
