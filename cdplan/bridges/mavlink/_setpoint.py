@@ -39,14 +39,14 @@ def safe_velocity_ned(
     changed = False
     h = math.hypot(v[0], v[1])
     if h > max_speed:
-        v[:2] *= max_speed / h
+        # a tiny margin so float rounding can never put the result a hair above the limit
+        v[:2] *= max_speed / h * (1.0 - 1e-12)
         changed = True
     if abs(v[2]) > max_vertical_speed:
         v[2] = math.copysign(max_vertical_speed, v[2])
         changed = True
     n = float(np.linalg.norm(v))
     if n > max_speed:
-        # a tiny margin so float rounding can never put the norm a hair above the limit
         v *= max_speed / n * (1.0 - 1e-12)
         changed = True
     return v, changed
