@@ -311,19 +311,18 @@ class CrowdNavEnv(gym.Env):
             if not 0 <= idx < N_ACTIONS or idx != action:
                 raise ValueError(f"action: expected an index in [0, {N_ACTIONS}), got {action!r}")
             return self._actions[idx].copy()
-        v = np.asarray(action, dtype=np.float64)
+        try:
+            v = np.array(action, dtype=np.float64).reshape(-1)  # a copy: never alias the caller
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"action: expected a velocity (2,) in m/s, got {action!r}") from exc
         if v.shape != (2,):
-            v = v.reshape(-1)
-            if v.shape != (2,):
-                raise ValueError(
-                    f"action: expected a velocity of shape (2,), got {np.shape(action)}"
-                )
+            raise ValueError(f"action: expected a velocity of shape (2,), got {np.shape(action)}")
         if not (np.isfinite(v[0]) and np.isfinite(v[1])):
             raise ValueError(f"action: expected finite velocity, got {v.tolist()}")
         speed = float(np.hypot(v[0], v[1]))
         if speed > self._case_v_pref:
-            v = v * (self._case_v_pref / speed)
-        return v.copy() if v is action else v
+            v *= self._case_v_pref / speed
+        return v
 
     def _observation(self) -> dict[str, np.ndarray]:
         crowd = self.crowd
