@@ -19,7 +19,7 @@ import numpy as np
 from .attack import Attack, PositionAttack
 from .cases import Case
 from .env import CrowdNavEnv
-from .policies import Policy
+from .policies import ORCAPolicy, Policy
 
 GAMMA = 0.9
 
@@ -77,9 +77,15 @@ def run_episode(
     ``on_step(obs, action, reward, info)`` is called after each step (obs = what the policy
     saw for that action).
     """
+    base: CrowdNavEnv = env.unwrapped  # type: ignore[assignment]
+    planning_dt = getattr(policy, "time_step", None)
+    if isinstance(policy, ORCAPolicy) and planning_dt != base.time_step:
+        raise ValueError(
+            f"policy: ORCAPolicy(time_step={planning_dt}) must match the env's "
+            f"time_step={base.time_step}"
+        )
     options = None if case is None else {"case": case}
     obs, info = env.reset(seed=seed, options=options)
-    base: CrowdNavEnv = env.unwrapped  # type: ignore[assignment]
     policy.reset()
     rewards: list[float] = []
     path = 0.0

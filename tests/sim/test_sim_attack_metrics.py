@@ -117,6 +117,12 @@ def test_run_episodes_straight_no_obstacles_and_attack():
     b = run_episodes(ORCAPolicy(), cases, attack=Attack(0.4, 1.0), progress=False)
     assert a == b
     assert summarize([])["success_rate"] is None
+    with pytest.raises(ValueError, match="time_step"):
+        run_episodes(ORCAPolicy(), cases, env_kwargs={"time_step": 0.5}, progress=False)
+    recs = run_episodes(
+        ORCAPolicy(time_step=0.5), cases, env_kwargs={"time_step": 0.5}, progress=False
+    )
+    assert all(r.time == pytest.approx(r.steps * 0.5) for r in recs)
 
 
 def test_observation_validation_via_runtime():
