@@ -1,0 +1,67 @@
+"""``cdplan export`` end to end on a saved (untrained) model, and its errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from cdplan.cli import main  # noqa: E402
+from cdplan.runtime import Planner  # noqa: E402
+from cdplan.train import DecisionModule  # noqa: E402
+from cdplan.train.checkpoint import atomic_torch_save, model_payload  # noqa: E402
+
+
+@pytest.fixture
+def run_dir(tmp_path):
+    torch.manual_seed(0)
+    module = DecisionModule(backbone="lstm-rl", state="causal")
+    run = tmp_path / "run"
+    run.mkdir()
+    atomic_torch_save(
+        model_payload(module, {"scenario": "circle-crossing", "seed": 0}), run / "model.pt"
+    )
+    (run / "summary.json").write_text(
+        json.dumps({"wall_time": 12.5, "validation": {"success_rate": 0.5}})
+    )
+    return run
+
+
+def test_cdplan_export_writes_a_verified_graph(run_dir, tmp_path, capsys):
+    out = tmp_path / "m.onnx"
+    report_path = tmp_path / "report.json"
+    rc = main(
+        [
+            "export",
+            str(run_dir),
+            "-o",
+            str(out),
+            "--samples",
+            "120",
+            "--quantize",
+            "int8",
+            "--json",
+            str(report_path),
+        ]
+    )
+    assert rc == 0
+    report = json.loads(report_path.read_text())
+    assert report["ok"] and report["parity"]["samples"] == 120
+    assert report["parity"]["mismatches"] == 0
+    assert report["source_checkpoint"].endswith("model.pt")
+    assert 0.0 <= report["int8"]["against_float"]["identical_actions"] <= 1.0
+    planner = Planner.load(out)
+    assert planner.spec.training["scenario"] == "circle-crossing"
+    assert planner.spec.training["summary"]["wall_time"] == 12.5
+    assert len(planner.spec.provenance["source_checkpoint_sha256"]) == 64
+    assert Planner.load(tmp_path / "m.int8.onnx").spec.quantization == "int8-dynamic"
+    assert "identical actions" in capsys.readouterr().out
+
+
+def test_cdplan_export_errors(tmp_path, capsys):
+    assert main(["export", str(tmp_path), "-o", str(tmp_path / "m.onnx")]) == 2
+    assert "no model.pt or checkpoint.pt in run directory" in capsys.readouterr().err
+    assert main(["export", str(tmp_path / "nope.pt"), "-o", str(tmp_path / "m.onnx")]) == 2
+    assert "expected a run directory or a .pt file" in capsys.readouterr().err
