@@ -556,7 +556,7 @@ class MavlinkBridge:
         ):
             for _attempt in range(3):
                 self._command(P.CMD_SET_MESSAGE_INTERVAL, msg_id, us)
-                if self._spin(1.0, until=lambda: P.CMD_SET_MESSAGE_INTERVAL in self._own.acks):
+                if self._spin(0.5, until=lambda: P.CMD_SET_MESSAGE_INTERVAL in self._own.acks):
                     break
             result = self._own.acks.get(P.CMD_SET_MESSAGE_INTERVAL)
             if result != P.RESULT_ACCEPTED:

@@ -1,0 +1,136 @@
+"""Each fail-safe triggered by the mock's fault injection (mock in a thread, real UDP)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cdplan.bridges.mavlink import FaultConfig, Window
+from cdplan.bridges.mavlink._planners import load_planner
+
+pytestmark = pytest.mark.slow
+
+KEY = bytes(range(32))
+
+
+class FlakyPlanner:
+    """Straight to the goal, but misbehaves on chosen calls: raise / NaN / far too fast."""
+
+    def __init__(self, raise_on=(), nan_on=(), fast_on=()):
+        self.inner, _ = load_planner("straight")
+        self.raise_on, self.nan_on, self.fast_on = set(raise_on), set(nan_on), set(fast_on)
+        self.calls = 0
+
+    def reset(self):
+        self.inner.reset()
+
+    def step(self, obs):
+        self.calls += 1
+        if self.calls in self.raise_on:
+            raise RuntimeError(f"planner failure at call {self.calls}")
+        cmd = self.inner.step(obs)
+        if self.calls in self.nan_on:
+            cmd.velocity[:] = np.nan
+        if self.calls in self.fast_on:
+            cmd.velocity[:] = [50.0, -80.0]
+        return cmd
+
+
+def test_stale_own_position_hovers_then_flight_goes_on(flight):
+    f = flight(mock_kw={"faults": FaultConfig(position_dropout=Window(0.5, 1.2))})
+    r = f.report
+    assert r.outcome == "reached", r.to_text()
+    assert r.stale_position_ticks >= 2 and r.hover_ticks >= r.stale_position_ticks
+    assert any("own position stale" in e for e in r.events)
+    sp = f.setpoints()
+    t0 = f.mock.scenario_start_s
+    window = sp[(sp[:, 0] > t0 + 1.15) & (sp[:, 0] < t0 + 1.7)]
+    assert len(window) >= 1 and np.all(window[:, 2:5] == 0.0)  # hover = zero velocity
+
+
+def test_planner_exception_hovers(flight):
+    planner = FlakyPlanner(raise_on={3, 4, 5})
+    f = flight(planner=planner)
+    r = f.report
+    assert r.outcome == "reached", r.to_text()
+    assert r.planner_errors == 3 and r.hover_ticks == 3
+    assert any("planner raised RuntimeError: planner failure at call 3" in e for e in r.events)
+
+
+def test_nan_and_over_limit_commands_never_leave_the_bridge(flight):
+    planner = FlakyPlanner(nan_on={2, 6}, fast_on={3, 4, 7})
+    f = flight(planner=planner, bridge_kw={"max_speed": 0.8, "max_vertical_speed": 0.5})
+    r = f.report
+    assert r.outcome == "reached", r.to_text()
+    sp = f.setpoints()
+    assert len(sp) > 10 and np.all(np.isfinite(sp[:, 2:5]))
+    speed = np.linalg.norm(sp[:, 2:5], axis=1)
+    assert speed.max() <= 0.8 + 1e-6  # float32 on the wire
+    assert np.all(np.abs(sp[:, 4]) <= 0.5 + 1e-6)
+    assert r.clamped_setpoints >= 5
+
+
+def test_heartbeat_loss_stops_commanding_and_aborts(flight):
+    f = flight(
+        mock_kw={"faults": FaultConfig(heartbeat_dropout=Window(0.3))},
+        bridge_kw={"goal_world": (0.0, 3.0)},
+        linger_s=1.5,
+    )
+    r = f.report
+    assert r.outcome == "aborted" and r.exit_code == 3
+    assert "vehicle heartbeat lost" in r.reason and "stopped commanding" in r.reason
+    last_setpoint = f.setpoints()[-1, 0]
+    # last heartbeat at t0 + 0.3 at the latest, timeout 1.5 s, one tick of slack
+    assert last_setpoint <= f.mock.scenario_start_s + 0.3 + 1.5 + 0.5
+    # without setpoints PX4 falls back to hold after COM_OF_LOSS_T
+    assert any("offboard lost" in e for e in f.vehicle_events())
+
+
+def test_other_system_ids_are_ignored(flight):
+    # the rogue spoofs a vehicle sitting on ours: taken as an obstacle it would be a collision
+    f = flight(mock_kw={"rogue_sysid": 42})
+    r = f.report
+    assert r.outcome == "reached", r.to_text()
+    assert f.bridge.ignored_messages.get(42, 0) > 5
+    assert r.obstacles_seen == 0 and r.min_separation_m is None
+    assert f.mock.vehicle.mode_name() == "OFFBOARD"  # its land commands went nowhere
+    assert any("unconfigured system ids" in e for e in r.events)
+
+
+@pytest.mark.parametrize("traffic", ["global", "adsb"])
+def test_loss_latency_and_traffic_kinds(flight, traffic):
+    faults = FaultConfig(loss_pct=10.0, latency_s=0.05, seed=3)
+    f = flight(
+        mock_kw={"faults": faults, "traffic": traffic, "obstacles": 2},
+        bridge_kw={"obstacle_radius": 0.1, "traffic_radius": 0.1},
+        planner=None,
+    )
+    r = f.report
+    assert r.outcome in ("reached", "collision"), r.to_text()
+    assert r.obstacles_seen == 2 and r.min_separation_m is not None
+    assert f.mock.config.faults.loss_pct == 10.0 and f.mock._faulty.dropped > 0
+
+
+def test_signed_flight(flight):
+    f = flight(mock_kw={"signing_key": KEY}, bridge_kw={"signing_key": KEY}, flavor="ardupilot")
+    assert f.report.outcome == "reached" and f.report.signed, f.report.to_text()
+    assert f.mock.rejected_signatures == 0
+
+
+def test_wrong_key_is_rejected_both_ways(flight):
+    other = bytes(32)
+    f = flight(
+        mock_kw={"signing_key": KEY}, bridge_kw={"signing_key": other, "connect_timeout_s": 1.5}
+    )
+    assert f.report.outcome == "aborted"
+    assert "no vehicle heartbeat" in f.report.reason and "bad or no signature" in f.report.reason
+    # an unsigned bridge hears the signed vehicle, but its commands are refused
+    f = flight(mock_kw={"signing_key": KEY}, bridge_kw={"setup_timeout_s": 1.5})
+    assert f.report.outcome == "aborted" and "failed within" in f.report.reason
+    assert f.mock.rejected_signatures > 0 and f.mock.commands == []
+
+
+def test_land_on_goal(flight):
+    f = flight(bridge_kw={"on_goal": "land"}, flavor="ardupilot")
+    assert f.report.outcome == "reached", f.report.to_text()
+    assert f.mock.vehicle.mode_name() == "LAND"
