@@ -16,6 +16,7 @@ from .._version import __version__
 #: subcommand name -> module; add a line here when adding a subcommand.
 COMMANDS: dict[str, str] = {
     "sim": "cdplan.cli._sim",
+    "train": "cdplan.cli._train",
     "view": "cdplan.cli._view",
     "mavlink": "cdplan.cli._mavlink",
     "mock-autopilot": "cdplan.cli._mock_autopilot",

@@ -1,0 +1,176 @@
+"""Obstacle encoders of the three backbones and the value network built on them.
+
+An encoder maps joint-state rows [R, N, 13] (see :mod:`cdplan.train.features`) and their mask
+[R, N] to a fixed-size encoding [R, H], in two steps: ``prepare`` (parameter-free: sorting,
+masking; [R, N, 14]) and ``encode`` (the trainable network). The trainer caches prepared inputs
+in its replay memory so an SGD step runs only the network. Backbones (DESIGN.md section 3):
+
+* ``lstm-rl``: obstacles sorted by decreasing distance (closest last) into an LSTM, hidden 50.
+* ``crit-lstm``: the same LSTM, obstacles ordered by collision criticality
+  (:func:`criticality_key`).
+* ``sarl``: CrowdNav's SARL attention pooling (mlp1 150-100, mlp2 100-50, attention 100-100-1
+  on [mlp1 output, global mean], with_global_state true), masked.
+
+**Masking with a plain LSTM.** Padding rows are sorted *first* (their key is "farthest"), their
+13 features are zero and a 14th input feature ``is_pad`` = 1 drives the input gate through a
+frozen weight of ``-1e4`` (all other gate weights of that column frozen at 0). From
+h0 = c0 = 0 the input gate of a padding step is exactly 0, so c = f*0 + 0*g = 0 and h = 0: a
+padded prefix leaves the state exactly as the unpadded sequence would find it. The exported
+graph therefore keeps one standard ONNX ``LSTM`` op with a dynamic sequence length.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .features import ROBOT_FEATURE_DIM, ROW_FEATURE_DIM
+
+BACKBONES = ("lstm-rl", "sarl", "crit-lstm")
+LSTM_HIDDEN = 50
+VALUE_DIMS = (150, 100, 100, 1)
+SARL_MLP1 = (150, 100)
+SARL_MLP2 = (100, 50)
+SARL_ATTENTION = (100, 100, 1)
+#: Frozen input-gate weight of the ``is_pad`` column (see the module docstring).
+PAD_GATE_WEIGHT = -1.0e4
+
+# Sort keys (sequences are ordered by *decreasing* key; the LSTM sees the last row last).
+_PAD_KEY = 1.0e9
+_NO_COLLISION_KEY = 1.0e6
+_MAX_TTC = 1.0e5
+
+
+def mlp(in_dim: int, dims: tuple[int, ...], *, last_relu: bool = False) -> nn.Sequential:
+    """CrowdNav's ``mlp``: Linear layers with ReLU between them (and after the last if asked)."""
+    layers: list[nn.Module] = []
+    prev = in_dim
+    for i, d in enumerate(dims):
+        layers.append(nn.Linear(prev, d))
+        if i != len(dims) - 1 or last_relu:
+            layers.append(nn.ReLU())
+        prev = d
+    return nn.Sequential(*layers)
+
+
+def distance_key(rows: torch.Tensor) -> torch.Tensor:
+    """LSTM-RL's key [R, N]: centre distance ``da`` (decreasing order puts the closest last)."""
+    return rows[..., 11]
+
+
+def criticality_key(rows: torch.Tensor) -> torch.Tensor:
+    """Crit-LSTM's key [R, N] from the constant-velocity time to collision (TTC).
+
+    Relative position p (obstacle - robot) and velocity w (obstacle - robot), contact distance
+    R = radius_sum: TTC is the smallest t >= 0 with |p + w t| = R (0 when already overlapping).
+    Obstacles that never reach contact get key 1e6 + distance, colliding ones key TTC (capped at
+    1e5). In decreasing-key order the sequence is: non-colliding obstacles from farthest to
+    closest, then colliding ones from latest to most imminent: the most critical comes last.
+    """
+    px, py = rows[..., 6], rows[..., 7]
+    wx = rows[..., 8] - rows[..., 4]
+    wy = rows[..., 9] - rows[..., 5]
+    rsum = rows[..., 12]
+    a = wx * wx + wy * wy
+    b = 2.0 * (px * wx + py * wy)
+    c = px * px + py * py - rsum * rsum
+    disc = b * b - 4.0 * a * c
+    approaching = (a > 1e-12) & (b < 0) & (disc >= 0)
+    safe_a = torch.where(a > 1e-12, a, torch.ones_like(a))
+    ttc = (-b - torch.sqrt(torch.clamp(disc, min=0.0))) / (2.0 * safe_a)
+    ttc = torch.clamp(ttc, min=0.0, max=_MAX_TTC)
+    overlapping = c <= 0
+    ttc = torch.where(overlapping, torch.zeros_like(ttc), ttc)
+    colliding = overlapping | approaching
+    return torch.where(colliding, ttc, _NO_COLLISION_KEY + rows[..., 11])
+
+
+class LSTMEncoder(nn.Module):
+    """Sorted-sequence LSTM encoder (LSTM-RL / Crit-LSTM) with the exact padding trick."""
+
+    def __init__(self, *, key: str = "distance", hidden: int = LSTM_HIDDEN) -> None:
+        super().__init__()
+        if key not in ("distance", "criticality"):
+            raise ValueError(f"key: expected 'distance' or 'criticality', got {key!r}")
+        self.key = key
+        self.out_dim = hidden
+        self.lstm = nn.LSTM(ROW_FEATURE_DIM + 1, hidden, batch_first=True)
+        self.reapply_constraints()
+
+    @torch.no_grad()
+    def reapply_constraints(self) -> None:
+        """Re-freeze the ``is_pad`` column (call after every optimizer step)."""
+        w = self.lstm.weight_ih_l0
+        h = self.out_dim
+        w[:, ROW_FEATURE_DIM] = 0.0
+        w[:h, ROW_FEATURE_DIM] = PAD_GATE_WEIGHT  # PyTorch gate order: input, forget, cell, output
+
+    def prepare(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Parameter-free part: sorted rows plus ``is_pad``, [R, N, 14] (padding first)."""
+        key = distance_key(rows) if self.key == "distance" else criticality_key(rows)
+        key = torch.where(mask > 0.5, key, torch.full_like(key, _PAD_KEY))
+        order = torch.argsort(key, dim=1, descending=True)
+        rows = torch.gather(rows, 1, order.unsqueeze(-1).expand_as(rows))
+        m = torch.gather(mask, 1, order)
+        return torch.cat([rows * m.unsqueeze(-1), (1.0 - m).unsqueeze(-1)], dim=-1)
+
+    def encode(self, x: torch.Tensor) -> torch.Tensor:
+        """Prepared input [R, N, 14] -> final LSTM hidden state [R, H]."""
+        _, (hn, _) = self.lstm(x)
+        return hn[0]
+
+    def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        return self.encode(self.prepare(rows, mask))
+
+
+class SARLEncoder(nn.Module):
+    """CrowdNav SARL's attention pooling with a mask (all-masked rows pool to zeros)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.mlp1 = mlp(ROW_FEATURE_DIM, SARL_MLP1, last_relu=True)
+        self.mlp2 = mlp(SARL_MLP1[-1], SARL_MLP2)
+        self.attention = mlp(SARL_MLP1[-1] * 2, SARL_ATTENTION)
+        self.out_dim = SARL_MLP2[-1]
+
+    def reapply_constraints(self) -> None:
+        """Nothing is frozen in SARL (kept for a uniform encoder interface)."""
+
+    def prepare(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Parameter-free part: rows with the mask as a 14th column, [R, N, 14]."""
+        return torch.cat([rows, mask.unsqueeze(-1)], dim=-1)
+
+    def encode(self, x: torch.Tensor) -> torch.Tensor:
+        """Prepared input [R, N, 14] -> attention-pooled feature [R, 50]."""
+        rows = x[..., :ROW_FEATURE_DIM]
+        mask = x[..., ROW_FEATURE_DIM]
+        m = mask.unsqueeze(-1)
+        h1 = self.mlp1(rows)
+        count = torch.clamp(m.sum(dim=1, keepdim=True), min=1.0)
+        global_state = (h1 * m).sum(dim=1, keepdim=True) / count
+        att_in = torch.cat([h1, global_state.expand_as(h1)], dim=-1)
+        scores = self.attention(att_in).squeeze(-1)
+        scores = torch.where(mask > 0.5, scores, torch.full_like(scores, -1e9))
+        smax = scores.max(dim=1, keepdim=True).values
+        e = torch.exp(scores - smax) * mask
+        w = e / torch.clamp(e.sum(dim=1, keepdim=True), min=1e-12)
+        return (w.unsqueeze(-1) * self.mlp2(h1)).sum(dim=1)
+
+    def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        return self.encode(self.prepare(rows, mask))
+
+
+def make_encoder(backbone: str) -> nn.Module:
+    """The obstacle encoder of ``backbone`` (one of :data:`BACKBONES`)."""
+    if backbone == "lstm-rl":
+        return LSTMEncoder(key="distance")
+    if backbone == "crit-lstm":
+        return LSTMEncoder(key="criticality")
+    if backbone == "sarl":
+        return SARLEncoder()
+    raise ValueError(f"backbone: expected one of {list(BACKBONES)}, got {backbone!r}")
+
+
+def state_block_dim(encoder: nn.Module) -> int:
+    """Width of one state lag's block in the causal state: robot part + encoding."""
+    return ROBOT_FEATURE_DIM + int(encoder.out_dim)

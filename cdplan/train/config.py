@@ -1,0 +1,163 @@
+"""Training configuration: one dataclass with documented fields, and the named presets.
+
+Every field's ``metadata["help"]`` is its documentation (units included); ``cdplan train``
+turns them into ``--help`` text. Presets: ``paper`` (N_e = 2000, section 6.1 values),
+``crowdnav`` (CrowdNav's 10000-episode schedule and 3000-episode imitation), ``smoke`` (seconds,
+for tests and CI).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from cdplan.runtime import STATE_VARIANTS
+
+from .backbones import BACKBONES
+
+
+def _f(default: Any, doc: str) -> Any:
+    return field(default=default, metadata={"help": doc})
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run depends on (stored verbatim in checkpoints and summary.json)."""
+
+    backbone: str = _f("lstm-rl", "value-network backbone: lstm-rl, sarl or crit-lstm")
+    state: str = _f("causal", "state variant: noncausal, causal, v1..v6 (paper Table 7)")
+    scenario: str = _f("circle-crossing", "training scenario: circle-crossing or square-crossing")
+    obstacles_low: int = _f(1, "fewest obstacles in a training episode (drawn per episode)")
+    obstacles_high: int = _f(10, "most obstacles in a training episode (drawn per episode)")
+    seed: int = _f(0, "seed of network init, exploration, replay sampling and training cases")
+    time_step: float = _f(0.25, "control period dt (s); also the look-ahead step")
+    time_limit: float = _f(25.0, "episode time limit (s); CrowdNav times out at limit - 1")
+    gamma: float = _f(0.9, "discount per second at v_pref (q uses gamma^(dt * v_pref))")
+    il_episodes: int = _f(1000, "ORCA demonstration episodes for the imitation warm start")
+    il_epochs: int = _f(20, "passes over the demonstration set")
+    il_lr: float = _f(0.01, "imitation learning rate (SGD)")
+    il_safety_space: float = _f(0.15, "ORCA demonstrator's safety space (m), robot invisible")
+    rl_episodes: int = _f(2000, "RL episodes N_e")
+    rl_lr: float = _f(0.001, "RL learning rate (SGD)")
+    momentum: float = _f(0.9, "SGD momentum (imitation and RL)")
+    batch_size: int = _f(100, "transitions per SGD batch")
+    batches_per_episode: int = _f(100, "SGD batches after each episode (run per group of episodes)")
+    replay_capacity: int = _f(100_000, "replay memory capacity (transitions)")
+    target_update: int = _f(50, "copy the online net to the target net every this many episodes")
+    epsilon_start: float = _f(0.5, "exploration probability at the first RL episode")
+    epsilon_end: float = _f(0.1, "exploration probability after the decay")
+    epsilon_decay: float = _f(0.4, "fraction of rl_episodes over which epsilon decays linearly")
+    parallel_envs: int = _f(8, "episodes stepped together in lockstep (batched decisions)")
+    val_every: int = _f(500, "validate every this many RL episodes (and always at the end)")
+    val_cases: int = _f(200, "periodic validation cases (split 'val', disjoint from test cases)")
+    final_val_cases: int = _f(500, "validation cases of the final validation (summary.json)")
+    checkpoint_every: int = _f(200, "write a checkpoint every this many RL episodes")
+    torch_threads: int = _f(1, "torch intra-op threads (this box has 2 shared cores)")
+
+    def __post_init__(self) -> None:
+        if self.backbone not in BACKBONES:
+            raise ValueError(f"backbone: expected one of {list(BACKBONES)}, got {self.backbone!r}")
+        if self.state not in STATE_VARIANTS:
+            raise ValueError(f"state: expected one of {sorted(STATE_VARIANTS)}, got {self.state!r}")
+        if not 0 <= self.obstacles_low <= self.obstacles_high:
+            raise ValueError(
+                "obstacles: expected 0 <= obstacles_low <= obstacles_high, got "
+                f"{self.obstacles_low}..{self.obstacles_high}"
+            )
+        positive = (
+            "time_step",
+            "time_limit",
+            "batch_size",
+            "replay_capacity",
+            "target_update",
+            "parallel_envs",
+            "val_every",
+            "checkpoint_every",
+            "torch_threads",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: expected > 0, got {getattr(self, name)}")
+        counts = (
+            "il_episodes",
+            "il_epochs",
+            "rl_episodes",
+            "batches_per_episode",
+            "val_cases",
+            "final_val_cases",
+        )
+        for name in counts:
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: expected >= 0, got {getattr(self, name)}")
+        for name in ("epsilon_start", "epsilon_end", "epsilon_decay"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"{name}: expected a value in [0, 1], got {getattr(self, name)}")
+        if self.seed < 0:
+            raise ValueError(f"seed: expected >= 0, got {self.seed}")
+
+    @property
+    def max_obstacles(self) -> int:
+        """Padding size of stored causal states (>= 1 so every obstacle axis is non-empty)."""
+        return max(self.obstacles_high, 1)
+
+    def epsilon(self, episode: int) -> float:
+        """Exploration probability of RL episode ``episode`` (0-based), linear decay."""
+        span = self.epsilon_decay * self.rl_episodes
+        frac = 1.0 if span <= 0 else min(1.0, episode / span)
+        return self.epsilon_start + (self.epsilon_end - self.epsilon_start) * frac
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"config: unknown fields {unknown}")
+        return cls(**d)
+
+    def replace(self, **changes: Any) -> TrainConfig:
+        return dataclasses.replace(self, **changes)
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # Paper section 6.1: N_e = 2000, target update 50, gamma 0.9, lr 0.001, batch 100 x 100.
+    # The imitation set is smaller than CrowdNav's 3000 x 50 (see docs/training.md).
+    "paper": {},
+    # CrowdNav's train.config: 10000 RL episodes, epsilon over 4000, 3000 x 50 imitation.
+    "crowdnav": {
+        "rl_episodes": 10_000,
+        "il_episodes": 3000,
+        "il_epochs": 50,
+        "val_every": 1000,
+        "val_cases": 500,
+        "final_val_cases": 1000,
+        "checkpoint_every": 1000,
+    },
+    # Seconds: a CI-sized run of the whole pipeline.
+    "smoke": {
+        "obstacles_low": 1,
+        "obstacles_high": 3,
+        "il_episodes": 8,
+        "il_epochs": 2,
+        "rl_episodes": 16,
+        "batches_per_episode": 4,
+        "batch_size": 32,
+        "target_update": 8,
+        "parallel_envs": 4,
+        "val_every": 8,
+        "val_cases": 8,
+        "final_val_cases": 8,
+        "checkpoint_every": 8,
+        "time_limit": 12.0,
+    },
+}
+
+
+def preset(name: str, **overrides: Any) -> TrainConfig:
+    """The named preset with ``overrides`` applied."""
+    if name not in PRESETS:
+        raise ValueError(f"preset: expected one of {sorted(PRESETS)}, got {name!r}")
+    return TrainConfig(**{**PRESETS[name], **overrides})

@@ -1,0 +1,150 @@
+"""The decision module: observation (+ history) -> q [B, 81], action, velocity.
+
+This exact module is what the exporter traces into the single ONNX graph (DESIGN.md section 3),
+so everything a deployed robot needs happens in :meth:`DecisionModule.forward`: pad row (n = 0
+legal), action velocities scaled by each row's ``v_pref``, constant-velocity propagation, the
+look-ahead reward, the causal states of the predicted next tick, V, q and the argmax.
+
+**Where the lags come from** (lags are relative to the valued tick, see
+:mod:`cdplan.runtime._spec`). A candidate ``a`` at tick t is scored with
+``q(a) = R(S_t, a) + gamma^(dt * v_pref) * V(C_{t+1|a})``; inside ``C_{t+1|a}``:
+
+* state lag 0 = S_{t+1|a}: robot at p + a*dt with velocity a, obstacles p + v*dt ([B, 81]),
+* state lag 1 = S_t, the current observation: encoded once per row ([B, 1], broadcast),
+* state lag k >= 2 = S_{t+1-k} = history input ``*_lag{k-1}``,
+* action lag 1 = a itself, action lag m >= 2 = v_{t+1-m} = history input ``action_lag{m-1}``.
+
+The trainer values real ticks with the same :class:`~cdplan.train.value.ValueNetwork`, its
+lags taken from :class:`cdplan.runtime.HistoryBuffer` (see :mod:`cdplan.train.causal`).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from cdplan.runtime import StateSpec, state_spec
+from cdplan.runtime._actions import unit_action_set
+
+from .features import append_pad_row, lookahead_reward, propagate
+from .value import ValueNetwork
+
+OUTPUT_NAMES = ["q", "action", "velocity"]
+
+
+def history_input_names(spec: StateSpec) -> list[str]:
+    """Names of the history inputs, in ``forward``'s positional order."""
+    names: list[str] = []
+    for k in spec.history_obs_lags:
+        names += [f"robot_lag{k}", f"obstacles_lag{k}", f"obstacle_mask_lag{k}"]
+    names += [f"action_lag{m}" for m in spec.history_action_lags]
+    return names
+
+
+class DecisionModule(nn.Module):
+    """One-step look-ahead planner around a trainable :class:`ValueNetwork`.
+
+    Keyword-only: ``backbone`` (``lstm-rl`` | ``sarl`` | ``crit-lstm``), ``state`` (a variant
+    name of :func:`cdplan.runtime.state_spec`), ``dt`` (s, the control period), ``gamma``
+    (discount per second of travel at v_pref; q uses ``gamma ** (dt * v_pref)``).
+    """
+
+    def __init__(self, *, backbone: str, state: str, dt: float = 0.25, gamma: float = 0.9):
+        super().__init__()
+        if not dt > 0:
+            raise ValueError(f"dt: expected a positive time step (s), got {dt}")
+        if not 0 < gamma <= 1:
+            raise ValueError(f"gamma: expected 0 < gamma <= 1, got {gamma}")
+        self.backbone = backbone
+        self.state = state
+        self.spec = state_spec(state)
+        self.dt = float(dt)
+        self.gamma = float(gamma)
+        self.value = ValueNetwork(backbone=backbone, spec=self.spec)
+        self.input_names = ["robot", "obstacles", "obstacle_mask", *history_input_names(self.spec)]
+        self.output_names = list(OUTPUT_NAMES)
+        self.register_buffer(
+            "unit_actions",
+            torch.as_tensor(unit_action_set(), dtype=torch.float32),
+            persistent=False,
+        )
+
+    def config(self) -> dict:
+        """Plain config that rebuilds this module (stored in checkpoints and ONNX metadata)."""
+        return {"backbone": self.backbone, "state": self.state, "dt": self.dt, "gamma": self.gamma}
+
+    def reapply_constraints(self) -> None:
+        self.value.reapply_constraints()
+
+    def action_velocities(self, robot: torch.Tensor) -> torch.Tensor:
+        """The 81 world-frame action velocities of each row, [B, 81, 2], scaled by v_pref."""
+        return self.unit_actions.unsqueeze(0) * robot[:, 6:7].unsqueeze(-1)
+
+    def lookahead(
+        self,
+        robot: torch.Tensor,
+        obstacles: torch.Tensor,
+        obstacle_mask: torch.Tensor,
+        *history: torch.Tensor,
+    ):
+        """Everything before V: ``(states, actions, velocities, reward, groups)``.
+
+        ``states`` / ``actions`` are the causal states C_{t+1|a} of all 81 candidates in
+        :meth:`ValueNetwork.forward`'s layout (leading dims [B, 81] or broadcastable [B, 1]),
+        ``velocities`` [B, 81, 2] the candidates (world frame, m/s), ``reward`` [B, 81] = R(S_t, a),
+        ``groups`` the encoder-call grouping for :meth:`ValueNetwork.forward`.
+        """
+        spec = self.spec
+        n_hist = 3 * len(spec.history_obs_lags) + len(spec.history_action_lags)
+        if len(history) != n_hist:
+            raise ValueError(
+                f"history: state {self.state!r} expects {n_hist} history tensors "
+                f"{self.input_names[3:]}, got {len(history)}"
+            )
+        obst, mask = append_pad_row(robot, obstacles, obstacle_mask)
+        vel = self.action_velocities(robot)
+        robot_next, obst_next = propagate(robot, obst, vel, self.dt)
+        reward = lookahead_reward(robot_next, obst_next, mask, self.dt)
+
+        past_obs: dict[int, tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = {}
+        i = 0
+        for k in spec.history_obs_lags:
+            r_k, o_k, m_k = history[i : i + 3]
+            o_k, m_k = append_pad_row(r_k, o_k, m_k)
+            past_obs[k] = (r_k.unsqueeze(1), o_k.unsqueeze(1), m_k.unsqueeze(1))
+            i += 3
+        past_act = {m: history[i + j].unsqueeze(1) for j, m in enumerate(spec.history_action_lags)}
+
+        states = []
+        for k in spec.state_lags:
+            if k == 0:  # S_{t+1|a}: the predicted joint state, one per candidate
+                states.append((robot_next, obst_next, mask.unsqueeze(1)))
+            elif k == 1:  # S_t: the current observation, shared by all candidates
+                states.append((robot.unsqueeze(1), obst.unsqueeze(1), mask.unsqueeze(1)))
+            else:  # S_{t+1-k}: history input *_lag{k-1}
+                states.append(past_obs[k - 1])
+        # action lag 1 is the candidate itself; lag m >= 2 is v_{t+1-m} = action_lag{m-1}
+        actions = [vel if m == 1 else past_act[m - 1] for m in spec.action_lags]
+        # S_{t+1|a} and S_t share the obstacle axis (N + 1): one encoder call for both.
+        shared = [i for i, k in enumerate(spec.state_lags) if k <= 1]
+        groups = [shared] if shared else []
+        groups += [[i] for i, k in enumerate(spec.state_lags) if k >= 2]
+        return states, actions, vel, reward, groups
+
+    def forward(
+        self,
+        robot: torch.Tensor,
+        obstacles: torch.Tensor,
+        obstacle_mask: torch.Tensor,
+        *history: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(q [B, 81] float32, action [B] int64, velocity [B, 2] float32)``; see the class."""
+        states, actions, vel, reward, groups = self.lookahead(
+            robot, obstacles, obstacle_mask, *history
+        )
+        v = self.value(states, actions, groups).expand_as(reward)
+        discount = torch.pow(torch.full_like(robot[:, 6:7], self.gamma), self.dt * robot[:, 6:7])
+        q = reward + discount * v
+        action = torch.argmax(q, dim=1)
+        velocity = torch.gather(vel, 1, action.view(-1, 1, 1).expand(-1, 1, 2)).squeeze(1)
+        return q, action, velocity

@@ -1,0 +1,184 @@
+"""Replay memory: a preallocated ring buffer of transitions (C_t, r_t, C_{t+1}, done).
+
+Stored per transition, in one preallocated tensor per field (no Python object per sample):
+
+* C_t *prepared* (:meth:`ValueNetwork.prepare`: robot parts [L, 6], encoder inputs
+  [L, M, 14], rotated action lags [A, 2]), so an SGD step runs only the network;
+* C_{t+1} raw (robot [L, 8], obstacles [L, M, 5], mask [L, M], actions [A, 2]), from which the
+  target network's value is computed;
+* r_t, done, and ``target_value`` = V_target(C_{t+1}) under the *current* target network,
+  refreshed for the whole memory whenever the target net changes and for each new episode as it
+  is stored. A sampled TD target ``r + gamma^(dt v_pref) * target_value`` therefore equals
+  evaluating the target network at sample time, at a fraction of the cost (it changes only
+  every ``target_update`` episodes).
+
+The whole memory round-trips through :meth:`state_dict` / :meth:`load_state_dict` (plain
+tensors), which is what makes ``--resume`` exact.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import torch
+
+from .causal import CausalArrays
+
+_RAW = ("robot", "obstacles", "mask", "actions")
+_PREP = ("rpart", "x", "act")
+
+
+def stack_raw(states: list[CausalArrays]) -> dict[str, torch.Tensor]:
+    """Causal states -> batched raw ``robot`` [n, L, 8], ``obstacles``, ``mask``, ``actions``."""
+    return {f: torch.from_numpy(np.stack([getattr(s, f) for s in states])) for f in _RAW}
+
+
+def raw_value_input(raw: dict[str, torch.Tensor]):
+    """Batched raw tensors -> ``(states, actions)`` in :meth:`ValueNetwork.forward` layout."""
+    robot, obst, mask, acts = (raw[f] for f in _RAW)
+    states = [(robot[:, i], obst[:, i], mask[:, i]) for i in range(robot.shape[1])]
+    actions = [acts[:, j] for j in range(acts.shape[1])]
+    return states, actions
+
+
+@torch.no_grad()
+def prepare_raw(value_net, raw: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Raw batched causal states -> prepared tensors ``rpart`` [n, L, 6], ``x``, ``act``."""
+    states, actions = raw_value_input(raw)
+    prepared, rotated = value_net.prepare(states, actions)
+    n = raw["robot"].shape[0]
+    return {
+        "rpart": torch.stack([p[0] for p in prepared], dim=1),
+        "x": torch.stack([p[1] for p in prepared], dim=1),
+        "act": torch.stack(rotated, dim=1) if rotated else torch.zeros(n, 0, 2),
+    }
+
+
+def prepared_value_input(prep: dict[str, torch.Tensor]):
+    """Prepared batched tensors -> ``(prepared, rotated)`` for :meth:`ValueNetwork.evaluate`."""
+    rpart, x, act = prep["rpart"], prep["x"], prep["act"]
+    prepared = [(rpart[:, i], x[:, i]) for i in range(rpart.shape[1])]
+    rotated = [act[:, j] for j in range(act.shape[1])]
+    return prepared, rotated
+
+
+class ReplayMemory:
+    """Ring buffer of ``capacity`` transitions; the oldest are overwritten first."""
+
+    def __init__(
+        self,
+        *,
+        capacity: int,
+        n_state_lags: int,
+        n_action_lags: int,
+        max_obstacles: int,
+        enc_dim: int = 14,
+    ) -> None:
+        if capacity < 1:
+            raise ValueError(f"replay capacity: expected >= 1, got {capacity}")
+        self.capacity = int(capacity)
+        c, n_l, n_a, m = self.capacity, n_state_lags, n_action_lags, max_obstacles
+        self.nxt = {
+            "robot": torch.zeros(c, n_l, 8),
+            "obstacles": torch.zeros(c, n_l, m, 5),
+            "mask": torch.zeros(c, n_l, m),
+            "actions": torch.zeros(c, n_a, 2),
+        }
+        self.cur = {
+            "rpart": torch.zeros(c, n_l, 6),
+            "x": torch.zeros(c, n_l, m, enc_dim),
+            "act": torch.zeros(c, n_a, 2),
+        }
+        self.reward = torch.zeros(c)
+        self.done = torch.zeros(c)
+        self.target_value = torch.zeros(c)
+        self.size = 0
+        self.pos = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def push_episode(
+        self,
+        states: list[CausalArrays],
+        rewards: list[float],
+        terminal: bool,
+        value_net,
+    ) -> torch.Tensor | None:
+        """Store an episode: ``states`` C_0..C_T (T + 1 entries), ``rewards`` r_0..r_{T-1}.
+
+        ``terminal``: the last transition ends the episode (success or collision, so its TD
+        target is the reward alone). ``value_net`` prepares C_t (weight-free). Returns the
+        slots written; refresh their ``target_value`` before sampling them.
+        """
+        n = len(rewards)
+        if len(states) != n + 1:
+            raise ValueError(f"episode: expected {n + 1} causal states for {n} rewards")
+        if n == 0:
+            return None
+        raw = stack_raw(states)
+        prep = prepare_raw(value_net, {f: v[:-1] for f, v in raw.items()})
+        done = torch.zeros(n)
+        done[-1] = 1.0 if terminal else 0.0
+        idx = (self.pos + torch.arange(n)) % self.capacity
+        for f in _RAW:
+            self.nxt[f][idx] = raw[f][1:]
+        for f in _PREP:
+            self.cur[f][idx] = prep[f]
+        self.reward[idx] = torch.as_tensor(rewards, dtype=torch.float32)
+        self.done[idx] = done
+        self.pos = int((self.pos + n) % self.capacity)
+        self.size = min(self.size + n, self.capacity)
+        return idx
+
+    @torch.no_grad()
+    def refresh_targets(
+        self, value_fn: Callable, idx: torch.Tensor | None = None, chunk: int = 1024
+    ) -> None:
+        """Recompute :attr:`target_value` at ``idx`` (default: all stored) with ``value_fn``.
+
+        ``value_fn(states, actions) -> [b]`` is the target network.
+        """
+        if idx is None:
+            idx = torch.arange(self.size)
+        for s in range(0, idx.numel(), chunk):
+            part = idx[s : s + chunk]
+            raw = {f: self.nxt[f][part] for f in _RAW}
+            self.target_value[part] = value_fn(*raw_value_input(raw))
+
+    def sample(self, batch_size: int, generator: torch.Generator) -> dict[str, torch.Tensor]:
+        """A uniform batch (with replacement): prepared ``rpart``/``x``/``act`` of C_t,
+        ``reward``, ``done``, ``target_value``."""
+        if self.size == 0:
+            raise ValueError("replay memory: cannot sample from an empty memory")
+        idx = torch.randint(0, self.size, (batch_size,), generator=generator)
+        out = {f: self.cur[f].index_select(0, idx) for f in _PREP}
+        out["reward"] = self.reward.index_select(0, idx)
+        out["done"] = self.done.index_select(0, idx)
+        out["target_value"] = self.target_value.index_select(0, idx)
+        return out
+
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        """The filled part only (plain tensors), for checkpoints."""
+        n = self.size
+        d = {f"nxt_{f}": self.nxt[f][:n].clone() for f in _RAW}
+        d.update({f"cur_{f}": self.cur[f][:n].clone() for f in _PREP})
+        d["reward"] = self.reward[:n].clone()
+        d["done"] = self.done[:n].clone()
+        d["target_value"] = self.target_value[:n].clone()
+        d["pos_size"] = torch.tensor([self.pos, self.size], dtype=torch.int64)
+        return d
+
+    def load_state_dict(self, d: dict[str, torch.Tensor]) -> None:
+        pos, size = (int(x) for x in d["pos_size"])
+        if size > self.capacity:
+            raise ValueError(f"replay memory: checkpoint holds {size} > capacity {self.capacity}")
+        for f in _RAW:
+            self.nxt[f][:size] = d[f"nxt_{f}"]
+        for f in _PREP:
+            self.cur[f][:size] = d[f"cur_{f}"]
+        self.reward[:size] = d["reward"]
+        self.done[:size] = d["done"]
+        self.target_value[:size] = d["target_value"]
+        self.pos, self.size = pos, size

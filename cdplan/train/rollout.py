@@ -1,0 +1,161 @@
+"""Episodes stepped in lockstep: several envs advance together, decisions batched.
+
+One runner serves the three uses of the trainer: ORCA demonstrations (imitation warm start),
+epsilon-greedy RL episodes and greedy validation. Each env slot keeps its own
+:class:`cdplan.runtime.HistoryBuffer`; each tick, the causal state C_t of every active episode
+is recorded (:func:`cdplan.train.causal.causal_state`) and, for the learned policy, the
+decision module scores all active episodes in one forward pass.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from cdplan.runtime import as_observation
+from cdplan.runtime._actions import N_ACTIONS, unit_action_set
+
+from .causal import CausalArrays, causal_state, decision_history, history_buffer, pad_obstacles
+from .config import TrainConfig
+from .decision import DecisionModule
+
+
+@dataclass
+class EpisodeResult:
+    """One finished episode: causal states C_0..C_T, rewards r_0..r_{T-1}, outcome."""
+
+    case_index: int
+    states: list[CausalArrays]
+    rewards: list[float]
+    outcome: str
+    time: float
+    n_obstacles: int
+    v_pref: float
+
+    @property
+    def terminal(self) -> bool:
+        """Ended by success or collision (stored in memory); timeouts are not."""
+        return self.outcome in ("success", "collision")
+
+
+def make_envs(cfg: TrainConfig, n: int) -> list:
+    """``n`` velocity-mode envs configured like the training scenario."""
+    from cdplan.sim import CrowdNavEnv
+
+    return [
+        CrowdNavEnv(
+            scenario=cfg.scenario,
+            obstacles=(cfg.obstacles_low, cfg.obstacles_high),
+            max_obstacles=cfg.max_obstacles,
+            time_step=cfg.time_step,
+            time_limit=cfg.time_limit,
+            action_mode="velocity",
+        )
+        for _ in range(n)
+    ]
+
+
+def run_group(
+    envs: list,
+    cases: Sequence,
+    case_indices: Sequence[int],
+    cfg: TrainConfig,
+    *,
+    module: DecisionModule | None = None,
+    demonstrator: str | None = None,
+    epsilons: Sequence[float] | None = None,
+    generator: torch.Generator | None = None,
+    record: bool = True,
+) -> list[EpisodeResult]:
+    """Run ``len(cases)`` episodes (<= ``len(envs)``) together to their ends.
+
+    Exactly one of ``module`` (learned policy; epsilon-greedy when ``epsilons`` given, drawing
+    from ``generator``) or ``demonstrator="orca"`` (CrowdNav ORCA, ``cfg.il_safety_space``).
+    ``record``: keep the causal states (training); validation passes False.
+    """
+    if (module is None) == (demonstrator is None):
+        raise ValueError("run_group: pass exactly one of module or demonstrator")
+    n = len(cases)
+    if n > len(envs):
+        raise ValueError(f"cases: expected at most {len(envs)} (the env count), got {n}")
+    spec = module.spec if module is not None else _spec_of(cfg)
+    m_max = cfg.max_obstacles
+    unit = unit_action_set()
+    policies = None
+    if demonstrator is not None:
+        from cdplan.sim import ORCAPolicy
+
+        policies = [ORCAPolicy(cfg.il_safety_space, time_step=cfg.time_step) for _ in range(n)]
+    obs = []
+    bufs = [history_buffer(spec) for _ in range(n)]
+    states: list[list[CausalArrays]] = [[] for _ in range(n)]
+    rewards: list[list[float]] = [[] for _ in range(n)]
+    results: list[EpisodeResult | None] = [None] * n
+    for i in range(n):
+        o, _ = envs[i].reset(options={"case": cases[i]})
+        obs.append(as_observation(o))
+    active = list(range(n))
+    while active:
+        if record:
+            for i in active:
+                states[i].append(causal_state(spec, obs[i], bufs[i], m_max))
+        else:
+            for i in active:
+                bufs[i].begin(obs[i])
+        if module is not None:
+            vels = _decide(module, [obs[i] for i in active], [bufs[i] for i in active], m_max)
+            if epsilons is not None:
+                u = torch.rand(len(active), generator=generator)
+                rand_a = torch.randint(0, N_ACTIONS, (len(active),), generator=generator)
+                for j, i in enumerate(active):
+                    if float(u[j]) < epsilons[i]:
+                        vels[j] = unit[int(rand_a[j])] * obs[i].v_pref
+        else:
+            vels = np.stack([policies[i](obs[i]) for i in active])
+        still = []
+        for j, i in enumerate(active):
+            o, r, term, trunc, info = envs[i].step(vels[j])
+            bufs[i].push(obs[i], envs[i].robot_vel)
+            rewards[i].append(float(r))
+            obs[i] = as_observation(o)
+            if term or trunc:
+                if record:
+                    states[i].append(causal_state(spec, obs[i], bufs[i], m_max))
+                results[i] = EpisodeResult(
+                    case_index=int(case_indices[i]),
+                    states=states[i],
+                    rewards=rewards[i],
+                    outcome=str(info["outcome"]),
+                    time=float(info["time"]),
+                    n_obstacles=int(cases[i].n_obstacles),
+                    v_pref=float(cases[i].robot_v_pref),
+                )
+            else:
+                still.append(i)
+        active = still
+    return [r for r in results if r is not None]
+
+
+def _spec_of(cfg: TrainConfig):
+    from cdplan.runtime import state_spec
+
+    return state_spec(cfg.state)
+
+
+@torch.no_grad()
+def _decide(module: DecisionModule, obs_list, bufs, m_max: int) -> np.ndarray:
+    """Greedy velocities [n, 2] (float64, world frame) for a batch of observations."""
+    robot = np.stack([o.robot_vector() for o in obs_list]).astype(np.float32)
+    padded = [pad_obstacles(o, m_max) for o in obs_list]
+    obst = np.stack([p[0] for p in padded])
+    mask = np.stack([p[1] for p in padded])
+    hist_rows = [decision_history(module.spec, b, m_max) for b in bufs]
+    hist = [torch.from_numpy(np.stack(col)) for col in zip(*hist_rows, strict=True)]
+    _, action, _ = module(
+        torch.from_numpy(robot), torch.from_numpy(obst), torch.from_numpy(mask), *hist
+    )
+    v_pref = robot[:, 6:7].astype(np.float64)
+    return unit_action_set()[action.numpy()] * v_pref

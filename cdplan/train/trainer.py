@@ -1,0 +1,493 @@
+"""Algorithm 1: ORCA imitation warm start, then value-based RL with replay and a target net.
+
+:func:`train` runs (or resumes) one training run into ``out_dir``:
+
+* ``log.csv``: one row per imitation epoch, per group of RL episodes and per validation
+  (columns: :data:`CSV_COLUMNS`, documented in docs/training.md);
+* ``checkpoint.pt``: the whole state every ``checkpoint_every`` episodes (atomic);
+* ``model.pt``: the trained decision module (what the exporter loads), at the end;
+* ``summary.json``: config, seeds, wall time, validation metrics, at the end.
+
+Choices where the paper is silent (see docs/design-decisions.md, "Trainer"): actions come from
+the *online* network (CrowdNav's explorer; the paper's line 12 names the target net);
+episodes run in lockstep groups of ``parallel_envs`` and the group's
+``len(group) * batches_per_episode`` SGD batches run after the group ends; the target net is
+refreshed at the end of the group in which a multiple of ``target_update`` episodes is reached;
+demonstration transitions stay in the replay memory (as in CrowdNav, whose imitation samples
+remain in memory during RL).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import io
+import math
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from .causal import CausalArrays
+from .checkpoint import (
+    CHECKPOINT_NAME,
+    FORMAT_VERSION,
+    MODEL_NAME,
+    atomic_torch_save,
+    atomic_write_json,
+    atomic_write_text,
+    model_payload,
+)
+from .config import TrainConfig
+from .decision import DecisionModule
+from .replay import ReplayMemory, prepare_raw, prepared_value_input, stack_raw
+from .rollout import EpisodeResult, make_envs, run_group
+
+CSV_COLUMNS = (
+    "phase",
+    "episode",
+    "wall_time",
+    "epsilon",
+    "episodes",
+    "success_rate",
+    "collision_rate",
+    "timeout_rate",
+    "nav_time",
+    "reward",
+    "recent_success",
+    "recent_collision",
+    "loss",
+    "memory",
+    "target_updates",
+)
+_OUTCOME_CODES = {"success": 0, "collision": 1, "timeout": 2}
+_RECENT = 100
+SUMMARY_NAME = "summary.json"
+LOG_NAME = "log.csv"
+
+
+def discounted_returns(rewards: list[float], dt: float, v_pref: float, gamma: float) -> np.ndarray:
+    """Monte-Carlo targets: value_t = sum_{j >= t} gamma^((j - t) * dt * v_pref) * r_j."""
+    g = gamma ** (dt * v_pref)
+    out = np.zeros(len(rewards), dtype=np.float64)
+    acc = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        acc = rewards[t] + g * acc
+        out[t] = acc
+    return out
+
+
+def episode_metrics(results: list[EpisodeResult], dt: float, gamma: float) -> dict[str, Any]:
+    """Rates, nav time (mean over successes) and mean discounted reward (DESIGN.md section 4)."""
+    from cdplan.sim import discounted_return, summarize
+
+    records = [
+        {
+            "outcome": r.outcome,
+            "time": r.time,
+            "reward": discounted_return(r.rewards, dt, r.v_pref, gamma),
+        }
+        for r in results
+    ]
+    return summarize(records)
+
+
+class _Run:
+    """State of one training run (everything a checkpoint holds)."""
+
+    def __init__(self, cfg: TrainConfig, out_dir: Path, progress: bool) -> None:
+        self.cfg = cfg
+        self.out = out_dir
+        self.progress = progress
+        torch.manual_seed(cfg.seed)
+        self.module = DecisionModule(
+            backbone=cfg.backbone, state=cfg.state, dt=cfg.time_step, gamma=cfg.gamma
+        )
+        self.module.eval()
+        self.value = self.module.value
+        self.target = copy.deepcopy(self.value)
+        self.gen = torch.Generator().manual_seed(cfg.seed)
+        spec = self.module.spec
+        self.memory = ReplayMemory(
+            capacity=cfg.replay_capacity,
+            n_state_lags=len(spec.state_lags),
+            n_action_lags=len(spec.action_lags),
+            max_obstacles=cfg.max_obstacles,
+        )
+        self.optimizer = torch.optim.SGD(
+            self.value.parameters(), lr=cfg.rl_lr, momentum=cfg.momentum
+        )
+        self.phase = "il"
+        self.episode = 0  # RL episodes done
+        self.target_updates = 0
+        self.recent: deque[int] = deque(maxlen=_RECENT)
+        self.elapsed = 0.0  # wall time of earlier sessions (s)
+        self.il_demos = {"episodes": 0, "stored": 0, "success": 0, "collision": 0, "timeout": 0}
+        self.val_history: list[dict[str, Any]] = []
+        self.rows: list[dict[str, Any]] = []
+        self._t0 = time.perf_counter()
+        self.envs = make_envs(cfg, cfg.parallel_envs)
+
+    # -- bookkeeping ---------------------------------------------------------------------------
+    def wall(self) -> float:
+        return self.elapsed + (time.perf_counter() - self._t0)
+
+    def log(self, row: dict[str, Any]) -> None:
+        full = {c: row.get(c, "") for c in CSV_COLUMNS}
+        full["wall_time"] = round(self.wall(), 3)
+        self.rows.append(full)
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
+        w.writeheader()
+        w.writerows(self.rows)
+        atomic_write_text(buf.getvalue(), self.out / LOG_NAME)
+
+    def cases(self, start: int, n: int) -> list:
+        from cdplan.sim import make_cases
+
+        return make_cases(
+            self.cfg.scenario,
+            n,
+            (self.cfg.obstacles_low, self.cfg.obstacles_high),
+            "train",
+            self.cfg.seed,
+            start=start,
+        )
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT_VERSION,
+            "kind": "cdplan.checkpoint",
+            "module": self.module.config(),
+            "config": self.cfg.to_dict(),
+            "phase": self.phase,
+            "episode": self.episode,
+            "target_updates": self.target_updates,
+            "value_state": self.value.state_dict(),
+            "target_state": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "replay": self.memory.state_dict(),
+            "rng": {"generator": self.gen.get_state(), "torch": torch.get_rng_state()},
+            "recent": torch.tensor(list(self.recent), dtype=torch.int64),
+            "elapsed": self.wall(),
+            "il_demos": dict(self.il_demos),
+            "val_history": list(self.val_history),
+            "rows": [dict(r) for r in self.rows],
+        }
+
+    def load_state_dict(self, d: dict[str, Any]) -> None:
+        self.phase = d["phase"]
+        self.episode = int(d["episode"])
+        self.target_updates = int(d["target_updates"])
+        self.value.load_state_dict(d["value_state"])
+        self.target.load_state_dict(d["target_state"])
+        self.optimizer.load_state_dict(d["optimizer"])
+        self.memory.load_state_dict(d["replay"])
+        self.gen.set_state(d["rng"]["generator"])
+        torch.set_rng_state(d["rng"]["torch"])
+        self.recent = deque((int(x) for x in d["recent"]), maxlen=_RECENT)
+        self.elapsed = float(d["elapsed"])
+        self._t0 = time.perf_counter()
+        self.il_demos = dict(d["il_demos"])
+        self.val_history = list(d["val_history"])
+        self.rows = [dict(r) for r in d["rows"]]
+
+    def checkpoint(self) -> None:
+        atomic_torch_save(self.state_dict(), self.out / CHECKPOINT_NAME)
+
+    # -- optimisation ----------------------------------------------------------------------------
+    def sgd_step(self, prep: dict[str, torch.Tensor], target: torch.Tensor, optimizer) -> float:
+        """One SGD step of V on prepared causal states (MSE to ``target``)."""
+        pred = self.value.evaluate(*prepared_value_input(prep))
+        loss = torch.nn.functional.mse_loss(pred, target)
+        optimizer.zero_grad(set_to_none=False)
+        loss.backward()
+        optimizer.step()
+        self.value.reapply_constraints()
+        return float(loss.detach())
+
+    def refresh_all_targets(self) -> None:
+        self.target.eval()
+        self.memory.refresh_targets(self.target)
+
+    # -- phases ------------------------------------------------------------------------------------
+    def imitation(self, bar) -> None:
+        cfg = self.cfg
+        k = cfg.parallel_envs
+        ds_states: list[CausalArrays] = []
+        ds_values: list[np.ndarray] = []
+        task = bar.add_task("ORCA demos", total=cfg.il_episodes) if bar else None
+        for start in range(0, cfg.il_episodes, k):
+            n = min(k, cfg.il_episodes - start)
+            results = run_group(
+                self.envs, self.cases(start, n), range(start, start + n), cfg, demonstrator="orca"
+            )
+            for r in results:
+                self.il_demos["episodes"] += 1
+                self.il_demos[r.outcome] += 1
+                if not r.terminal:
+                    continue
+                self.il_demos["stored"] += 1
+                ds_states.extend(r.states[:-1])
+                ds_values.append(discounted_returns(r.rewards, cfg.time_step, r.v_pref, cfg.gamma))
+                # target values of these slots are filled in by refresh_all_targets below
+                self.memory.push_episode(r.states, r.rewards, True, self.value)
+            if bar:
+                bar.advance(task, n)
+        if ds_states and cfg.il_epochs > 0:
+            prep = prepare_raw(self.value, stack_raw(ds_states))
+            values = torch.from_numpy(np.concatenate(ds_values).astype(np.float32))
+            opt = torch.optim.SGD(self.value.parameters(), lr=cfg.il_lr, momentum=cfg.momentum)
+            n = values.numel()
+            task = bar.add_task("imitation epochs", total=cfg.il_epochs) if bar else None
+            for epoch in range(cfg.il_epochs):
+                perm = torch.randperm(n, generator=self.gen)
+                losses = []
+                for s in range(0, n, cfg.batch_size):
+                    idx = perm[s : s + cfg.batch_size]
+                    batch = {f: v.index_select(0, idx) for f, v in prep.items()}
+                    losses.append(self.sgd_step(batch, values[idx], opt))
+                self.log(
+                    {
+                        "phase": "il",
+                        "episode": epoch + 1,
+                        "episodes": self.il_demos["episodes"],
+                        "loss": float(np.mean(losses)),
+                        "memory": len(self.memory),
+                    }
+                )
+                if bar:
+                    bar.update(task, advance=1, description=f"imitation loss {np.mean(losses):.4f}")
+        self.target.load_state_dict(self.value.state_dict())
+        self.refresh_all_targets()
+        self.phase = "rl"
+        self.checkpoint()
+
+    def validate(self, n_cases: int) -> dict[str, Any]:
+        """Greedy episodes on the first ``n_cases`` validation cases; logs a ``val`` row."""
+        from cdplan.sim import make_cases
+
+        cfg = self.cfg
+        cases = make_cases(
+            cfg.scenario,
+            n_cases,
+            (cfg.obstacles_low, cfg.obstacles_high),
+            "val",
+            cfg.seed,
+        )
+        results: list[EpisodeResult] = []
+        k = cfg.parallel_envs
+        for start in range(0, len(cases), k):
+            part = cases[start : start + k]
+            results += run_group(
+                self.envs,
+                part,
+                range(start, start + len(part)),
+                cfg,
+                module=self.module,
+                record=False,
+            )
+        m = episode_metrics(results, cfg.time_step, cfg.gamma)
+        m["episode"] = self.episode
+        self.val_history.append(m)
+        self.log(
+            {
+                "phase": "val",
+                "episode": self.episode,
+                "episodes": m["cases"],
+                "success_rate": m["success_rate"],
+                "collision_rate": m["collision_rate"],
+                "timeout_rate": m["timeout_rate"],
+                "nav_time": m["nav_time"] if m["nav_time"] is not None else "",
+                "reward": m["reward"],
+            }
+        )
+        return m
+
+    def rl(self, bar, stop_after: int | None) -> bool:
+        """RL episodes from ``self.episode``; returns False when stopped by ``stop_after``."""
+        cfg = self.cfg
+        k = cfg.parallel_envs
+        task = bar.add_task("RL", total=cfg.rl_episodes, completed=self.episode) if bar else None
+        while self.episode < cfg.rl_episodes:
+            e0 = self.episode
+            n = min(k, cfg.rl_episodes - e0)
+            eps = [cfg.epsilon(e0 + i) for i in range(n)]
+            results = run_group(
+                self.envs,
+                self.cases(cfg.il_episodes + e0, n),
+                range(cfg.il_episodes + e0, cfg.il_episodes + e0 + n),
+                cfg,
+                module=self.module,
+                epsilons=eps,
+                generator=self.gen,
+            )
+            for r in results:
+                self.recent.append(_OUTCOME_CODES[r.outcome])
+                if r.terminal:
+                    idx = self.memory.push_episode(r.states, r.rewards, True, self.value)
+                    if idx is not None:
+                        self.target.eval()
+                        self.memory.refresh_targets(self.target, idx)
+            losses = []
+            if len(self.memory) > 0:
+                for _ in range(n * cfg.batches_per_episode):
+                    b = self.memory.sample(cfg.batch_size, self.gen)
+                    v_pref = b["rpart"][:, 0, 1]
+                    discount = torch.pow(torch.full_like(v_pref, cfg.gamma), cfg.time_step * v_pref)
+                    y = b["reward"] + (1.0 - b["done"]) * discount * b["target_value"]
+                    losses.append(self.sgd_step(b, y, self.optimizer))
+            self.episode = e0 + n
+            if self.episode // cfg.target_update > e0 // cfg.target_update:
+                self.target.load_state_dict(self.value.state_dict())
+                self.target_updates += 1
+                self.refresh_all_targets()
+            m = episode_metrics(results, cfg.time_step, cfg.gamma)
+            recent = list(self.recent)
+            row = {
+                "phase": "rl",
+                "episode": self.episode,
+                "epsilon": round(eps[-1], 6),
+                "episodes": n,
+                "success_rate": m["success_rate"],
+                "collision_rate": m["collision_rate"],
+                "timeout_rate": m["timeout_rate"],
+                "nav_time": m["nav_time"] if m["nav_time"] is not None else "",
+                "reward": m["reward"],
+                "recent_success": recent.count(0) / len(recent),
+                "recent_collision": recent.count(1) / len(recent),
+                "loss": float(np.mean(losses)) if losses else "",
+                "memory": len(self.memory),
+                "target_updates": self.target_updates,
+            }
+            self.log(row)
+            if bar:
+                bar.update(
+                    task,
+                    completed=self.episode,
+                    description=(
+                        f"RL eps {eps[-1]:.2f} succ {row['recent_success']:.2f} "
+                        f"coll {row['recent_collision']:.2f} loss {row['loss'] or math.nan:.4f}"
+                    ),
+                )
+            if (
+                self.episode < cfg.rl_episodes
+                and self.episode // cfg.val_every > e0 // cfg.val_every
+            ):
+                self.validate(cfg.val_cases)
+            if self.episode // cfg.checkpoint_every > e0 // cfg.checkpoint_every:
+                self.checkpoint()
+                if stop_after is not None and self.episode >= stop_after:
+                    return False
+        return True
+
+
+def _progress(enabled: bool):
+    if not enabled:
+        return None
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    )
+
+
+def train(
+    config: TrainConfig,
+    out_dir: str | Path,
+    resume: bool = False,
+    *,
+    progress: bool = False,
+    stop_after: int | None = None,
+) -> dict[str, Any]:
+    """Run (or with ``resume`` continue) a training run in ``out_dir``; returns the summary.
+
+    ``stop_after``: stop right after the checkpoint written at or past this RL episode, as a
+    kill would (for time-boxed sessions and the resume test); no model or summary is written
+    then. A resumed run produces the same weights, log and metrics as an unbroken one.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt_path = out / CHECKPOINT_NAME
+    saved = None
+    if resume and ckpt_path.is_file():
+        saved = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        if saved.get("format") != FORMAT_VERSION:
+            raise ValueError(f"{ckpt_path}: checkpoint format {saved.get('format')} unsupported")
+        stored = TrainConfig.from_dict(saved["config"])
+        if stored != config:
+            diff = sorted(k for k, v in stored.to_dict().items() if config.to_dict()[k] != v)
+            raise ValueError(
+                f"resume: config differs from the checkpoint's in {diff}; "
+                "resume with the same options"
+            )
+    elif not resume and (ckpt_path.exists() or (out / SUMMARY_NAME).exists()):
+        raise ValueError(
+            f"out: {out} already holds a run; pass resume=True (--resume) or use another directory"
+        )
+    prev_threads = torch.get_num_threads()
+    torch.set_num_threads(config.torch_threads)
+    try:
+        run = _Run(config, out, progress)
+        if saved is not None:
+            run.load_state_dict(saved)
+        bar = _progress(progress)
+        if bar:
+            bar.start()
+        try:
+            if run.phase == "il":
+                run.imitation(bar)
+            finished = run.rl(bar, stop_after)
+            if not finished:
+                return {"stopped_at": run.episode}
+            final = run.validate(config.final_val_cases)
+        finally:
+            if bar:
+                bar.stop()
+        atomic_torch_save(model_payload(run.module, config.to_dict()), out / MODEL_NAME)
+        run.checkpoint()
+        summary = {
+            "config": config.to_dict(),
+            "module": run.module.config(),
+            "seeds": {
+                "training": config.seed,
+                "cases": {
+                    "split": "train",
+                    "seed": config.seed,
+                    "demonstrations": [0, config.il_episodes],
+                    "rl": [config.il_episodes, config.il_episodes + config.rl_episodes],
+                },
+                "validation": {
+                    "split": "val",
+                    "seed": config.seed,
+                    "cases": config.val_cases,
+                    "final_cases": config.final_val_cases,
+                },
+            },
+            "wall_time_s": run.wall(),
+            "episodes": run.episode,
+            "target_updates": run.target_updates,
+            "memory": len(run.memory),
+            "demonstrations": run.il_demos,
+            "validation": final,
+            "validation_history": run.val_history,
+            "files": {"model": MODEL_NAME, "checkpoint": CHECKPOINT_NAME, "log": LOG_NAME},
+        }
+        atomic_write_json(summary, out / SUMMARY_NAME)
+        return summary
+    finally:
+        torch.set_num_threads(prev_threads)

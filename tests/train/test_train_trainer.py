@@ -1,0 +1,139 @@
+"""End-to-end training runs (smoke preset): artifacts, determinism, resume, learning."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+import torch
+
+from cdplan.train import TrainConfig, load_decision_module, preset, train
+from cdplan.train.trainer import CSV_COLUMNS, discounted_returns
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        r.pop("wall_time")
+    return rows
+
+
+def _weights(run_dir):
+    return torch.load(run_dir / "model.pt", weights_only=True)["value_state"]
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("smoke")
+    summary = train(preset("smoke"), out)
+    return out, summary
+
+
+def test_smoke_run_writes_artifacts(smoke_run):
+    out, summary = smoke_run
+    for name in ("checkpoint.pt", "model.pt", "summary.json", "log.csv"):
+        assert (out / name).is_file(), name
+    ckpt = torch.load(out / "checkpoint.pt", weights_only=True)  # tensors + plain config only
+    assert ckpt["episode"] == 16 and ckpt["phase"] == "rl"
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert on_disk["config"] == preset("smoke").to_dict()
+    assert on_disk["validation"]["cases"] == 8
+    assert set(on_disk["validation"]) >= {"success_rate", "collision_rate", "timeout_rate"}
+    with open(out / "log.csv", newline="") as f:
+        header = next(csv.reader(f))
+    assert tuple(header) == CSV_COLUMNS
+    phases = {r["phase"] for r in _rows(out / "log.csv")}
+    assert phases == {"il", "rl", "val"}
+    module = load_decision_module(out)
+    assert module.backbone == "lstm-rl" and module.state == "causal"
+    assert summary["episodes"] == 16
+
+
+def test_two_seeded_runs_are_identical(smoke_run, tmp_path):
+    out, summary = smoke_run
+    summary2 = train(preset("smoke"), tmp_path / "again")
+    assert _rows(out / "log.csv") == _rows(tmp_path / "again" / "log.csv")
+    w1, w2 = _weights(out), _weights(tmp_path / "again")
+    assert all(torch.equal(w1[k], w2[k]) for k in w1)
+    assert summary["validation"] == summary2["validation"]
+
+
+def test_resume_after_a_kill_equals_an_unbroken_run(smoke_run, tmp_path):
+    out, summary = smoke_run
+    run = tmp_path / "killed"
+    stopped = train(preset("smoke"), run, stop_after=8)
+    assert stopped == {"stopped_at": 8}
+    assert not (run / "summary.json").exists()
+    with pytest.raises(ValueError, match="already holds a run; pass resume=True"):
+        train(preset("smoke"), run)
+    with pytest.raises(ValueError, match=r"resume: config differs .* \['seed'\]"):
+        train(preset("smoke", seed=1), run, resume=True)
+    resumed = train(preset("smoke"), run, resume=True)
+    assert _rows(out / "log.csv") == _rows(run / "log.csv")
+    w1, w2 = _weights(out), _weights(run)
+    assert all(torch.equal(w1[k], w2[k]) for k in w1)
+    assert resumed["validation"] == summary["validation"]
+
+
+@pytest.mark.slow
+def test_zero_obstacle_scene_is_learned(tmp_path):
+    # Open space: no obstacles. Timeouts are never stored, so the episode time limit is the
+    # default 25 s (exploring episodes must be able to reach the goal to be learned from).
+    cfg = preset(
+        "smoke",
+        obstacles_low=0,
+        obstacles_high=0,
+        il_epochs=20,
+        rl_episodes=48,
+        batches_per_episode=25,
+        batch_size=64,
+        target_update=16,
+        time_limit=25.0,
+    )
+    summary = train(cfg, tmp_path / "open")
+    val = summary["validation"]
+    assert val["success_rate"] == 1.0
+    # 8 m at 1 m/s, done within the 0.3 m radius: 7.75 s driving straight at full speed.
+    # The imitation-only policy needs ~12 s here; after 48 RL episodes it is near-straight.
+    assert val["nav_time"] <= 9.5
+    first = summary["validation_history"][0]["nav_time"]
+    assert val["nav_time"] < first
+
+
+def test_discounted_returns():
+    r = discounted_returns([0.0, 0.0, 1.0], 0.25, 1.0, 0.9)
+    g = 0.9**0.25
+    assert r.tolist() == pytest.approx([g * g, g, 1.0])
+
+
+def test_config_validation_names_the_field():
+    with pytest.raises(ValueError, match="backbone: expected one of"):
+        TrainConfig(backbone="gru")
+    with pytest.raises(
+        ValueError, match="obstacles: expected 0 <= obstacles_low <= obstacles_high"
+    ):
+        TrainConfig(obstacles_low=5, obstacles_high=2)
+    with pytest.raises(ValueError, match=r"epsilon_start: expected a value in \[0, 1\]"):
+        TrainConfig(epsilon_start=1.5)
+    with pytest.raises(ValueError, match="preset: expected one of"):
+        preset("fast")
+    with pytest.raises(ValueError, match=r"config: unknown fields \['bogus'\]"):
+        TrainConfig.from_dict({"bogus": 1})
+
+
+def test_epsilon_schedule():
+    cfg = preset("paper")
+    assert cfg.epsilon(0) == pytest.approx(0.5)
+    assert cfg.epsilon(400) == pytest.approx(0.3)
+    assert cfg.epsilon(800) == pytest.approx(0.1)
+    assert cfg.epsilon(1999) == pytest.approx(0.1)
+
+
+def test_load_decision_module_rejects_other_files(tmp_path):
+    with pytest.raises(ValueError, match=r"no model\.pt or checkpoint\.pt in run directory"):
+        load_decision_module(tmp_path)
+    torch.save({"format": 99}, tmp_path / "x.pt")
+    with pytest.raises(ValueError, match="not a cdplan model/checkpoint of format 1"):
+        load_decision_module(tmp_path / "x.pt")
