@@ -70,7 +70,7 @@ def test_record_then_load_and_serve(tmp_path, capsys):
     t = threading.Thread(
         target=lambda: result.update(
             code=main(
-                ["view", "--load", str(rec), "--port", str(port), "--duration", "3", "--paused"]
+                ["view", "--load", str(rec), "--port", str(port), "--duration", "1.5", "--paused"]
             )
         )
     )

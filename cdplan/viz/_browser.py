@@ -1,0 +1,86 @@
+"""Headless Chromium screenshots of the viewer page (what a user's browser would show).
+
+Chromium renders the page with software WebGL (SwiftShader), so this works on machines with
+no GPU and no display; it is how the browser test and the docs screenshot look at the viewer.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+from pathlib import Path
+
+#: Executable names tried in order.
+CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome")
+
+
+def find_chromium() -> str | None:
+    """Path of a Chromium executable on PATH, or None."""
+    for name in CHROMIUM_NAMES:
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def screenshot(
+    url: str,
+    out_png: str | os.PathLike[str],
+    *,
+    size: tuple[int, int] = (1280, 800),
+    budget_ms: int = 4000,
+    timeout_s: float = 180.0,
+) -> Path:
+    """Render ``url`` in headless Chromium and write a PNG of ``size`` pixels.
+
+    ``budget_ms`` is Chromium's virtual-time budget (how long the page runs before the
+    capture). Raises ``RuntimeError`` when Chromium is missing or writes no image.
+    """
+    exe = find_chromium()
+    if exe is None:
+        raise RuntimeError(f"screenshot: no Chromium on PATH (tried {list(CHROMIUM_NAMES)})")
+    out = Path(out_png).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="cdplan-chromium-") as profile:
+        cmd = [
+            exe,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--enable-unsafe-swiftshader",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={profile}",
+            f"--screenshot={out}",
+            f"--window-size={size[0]},{size[1]}",
+            f"--virtual-time-budget={int(budget_ms)}",
+            url,
+        ]
+        # Output goes to a file, not a pipe: Chromium's helper processes can outlive it and
+        # would hold a pipe open. Its own session lets us end every helper it left behind.
+        log_path = Path(profile) / "chromium.log"
+        with open(log_path, "w") as log:
+            proc = subprocess.Popen(
+                cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+            )
+            try:
+                code = proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                code = None
+            finally:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        tail = log_path.read_text(errors="replace").strip().splitlines()[-3:]
+    if code is None:
+        raise RuntimeError(f"screenshot: Chromium did not finish in {timeout_s} s: {tail}")
+    if not out.is_file():
+        raise RuntimeError(f"screenshot: Chromium wrote no image (exit {code}): {tail}")
+    return out
