@@ -22,6 +22,7 @@ COMMANDS: dict[str, str] = {
     "mock-autopilot": "cdplan.cli._mock_autopilot",
     "export": "cdplan.cli._export",
     "demo": "cdplan.cli._demo",
+    "eval": "cdplan.cli._eval",
 }
 
 

@@ -1,0 +1,242 @@
+"""``cdplan eval``: evaluate planners (ONNX, through cdplan.runtime) or baselines on test sets."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "eval",
+        help="evaluate planners or baselines over seeded test sets (rates, nav time, reward, CIs)",
+        description=(
+            "Run each MODEL over seeded test cases of the simulator (split 'test', disjoint from "
+            "the training and validation cases) and print a table per model with 95%% bootstrap "
+            "intervals and a per-obstacle-count breakdown. Planners run through cdplan.runtime "
+            "(the ONNX graph a robot embeds). Episodes run in parallel worker processes over "
+            "chunks of cases; results do not depend on --jobs. Needs the [eval] extra."
+        ),
+    )
+    p.add_argument(
+        "models",
+        nargs="+",
+        metavar="MODEL",
+        help="bundled planner (cd-lstm-rl, lstm-rl), path to a .onnx planner, a run directory "
+        "holding model.onnx, or a baseline (orca, straight); LABEL=MODEL sets its label",
+    )
+    p.add_argument(
+        "--scenario",
+        choices=["circle-crossing", "square-crossing"],
+        default="circle-crossing",
+        help="crowd scenario (default circle-crossing)",
+    )
+    p.add_argument(
+        "--obstacles",
+        default="1-10",
+        help="obstacle count (5), inclusive range drawn per case (1-10), or a comma list of "
+        "them with one test set each (1,2,...,10 or 1-4,6-13); set j of a list uses case "
+        "indices [j*CASES, (j+1)*CASES) so the sets are independent (default 1-10)",
+    )
+    p.add_argument("--cases", type=int, default=500, help="test cases per set (default 500)")
+    p.add_argument("--seed", type=int, default=0, help="test-set seed (split 'test'; default 0)")
+    p.add_argument(
+        "--attack",
+        default=None,
+        metavar="P,DELTA",
+        help="position attack (paper eq. 9): with probability P per tick the robot position the "
+        "planner sees is replaced by a uniform sample within +-DELTA m per axis; P as 0.1 or "
+        "10%%, e.g. --attack 10%%,0.5 (default: no attack)",
+    )
+    p.add_argument(
+        "--attack-seed",
+        type=int,
+        default=None,
+        help="seed of the attack streams (episode i uses SeedSequence([seed, i])); default: --seed",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help="worker processes, each loading its own planner (default: number of usable cores; "
+        "1 = run in this process)",
+    )
+    p.add_argument(
+        "--bootstrap",
+        type=int,
+        default=2000,
+        help="bootstrap resamples for the 95%% intervals (default 2000)",
+    )
+    p.add_argument(
+        "--cache",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="reuse / store episode records in DIR (keyed by model file hash, test set and "
+        "simulator code); default: no cache",
+    )
+    p.add_argument(
+        "--json", type=Path, default=None, help="write the results and every episode as JSON"
+    )
+    p.add_argument(
+        "--csv", type=Path, default=None, help="write one row per model, set and obstacle count"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _fmt(x: Any, spec: str = ".3f") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def _ci(ci: Any, spec: str = ".3f") -> str:
+    return "-" if ci is None else f"[{ci[0]:{spec}}, {ci[1]:{spec}}]"
+
+
+METRIC_ROWS = (
+    ("success rate", "success_rate", ".3f"),
+    ("collision rate", "collision_rate", ".3f"),
+    ("timeout rate", "timeout_rate", ".3f"),
+    ("nav time (s)", "nav_time", ".3f"),
+    ("reward", "reward", ".4f"),
+)
+
+CSV_HEADER = (
+    "model",
+    "state",
+    "set",
+    "obstacles",
+    "cases",
+    "success_rate",
+    "collision_rate",
+    "timeout_rate",
+    "failure_rate",
+    "nav_time",
+    "reward",
+    "success_ci_low",
+    "success_ci_high",
+    "nav_time_ci_low",
+    "nav_time_ci_high",
+    "reward_ci_low",
+    "reward_ci_high",
+)
+
+
+def _csv_rows(results: dict[str, Any]) -> list[list[Any]]:
+    rows = []
+    for label, m in results["models"].items():
+        state = (m.get("spec") or {}).get("state", {}).get("name", "")
+        for set_label, s in m["sets"].items():
+            groups = [("all", s), *s["by_obstacles"].items()]
+            for obst, g in groups:
+                ci = g.get("ci95") or {}
+                lo_hi = []
+                for k in ("success_rate", "nav_time", "reward"):
+                    c = ci.get(k)
+                    lo_hi += [None, None] if c is None else list(c)
+                rows.append(
+                    [label, state, set_label, obst, g["cases"]]
+                    + [g[k] for k in ("success_rate", "collision_rate", "timeout_rate")]
+                    + [g["failure_rate"], g["nav_time"], g["reward"]]
+                    + lo_hi
+                )
+    return rows
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.cases < 1:
+        raise ValueError(f"--cases: expected >= 1, got {args.cases}")
+    if args.seed < 0:
+        raise ValueError(f"--seed: expected >= 0, got {args.seed}")
+    if args.jobs is not None and args.jobs < 1:
+        raise ValueError(f"--jobs: expected >= 1, got {args.jobs}")
+    if args.bootstrap < 1:
+        raise ValueError(f"--bootstrap: expected >= 1, got {args.bootstrap}")
+    from cdplan.eval.testsets import parse_attack, parse_obstacles
+
+    obstacle_sets = parse_obstacles(args.obstacles)
+    attack = parse_attack(args.attack)
+    if args.attack_seed is not None and args.attack_seed < 0:
+        raise ValueError(f"--attack-seed: expected >= 0, got {args.attack_seed}")
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from cdplan.eval.evaluate import evaluate
+    from cdplan.eval.io import write_csv_atomic, write_json_atomic
+    from cdplan.eval.models import resolve_models
+    from cdplan.eval.runner import EpisodeCache
+    from cdplan.eval.testsets import sets_for
+
+    models = resolve_models(args.models)
+    sets = sets_for(
+        obstacle_sets,
+        args.cases,
+        seed=args.seed,
+        scenario=args.scenario,
+        attack=attack,
+        attack_seed=args.attack_seed,
+    )
+    results = evaluate(
+        models,
+        sets,
+        jobs=args.jobs,
+        progress=not args.no_progress,
+        cache=None if args.cache is None else EpisodeCache(args.cache),
+        n_resamples=args.bootstrap,
+    )
+
+    console = Console()
+    attack_txt = (
+        "no attack" if attack is None else f"attack P={attack.p_d:g}, delta={attack.delta:g} m"
+    )
+    for label, m in results["models"].items():
+        state = (m.get("spec") or {}).get("state", {}).get("name")
+        kind = f"planner, state {state}" if state else m["model"]["kind"]
+        t = Table(
+            title=f"{label} ({kind}): {args.scenario}, obstacles {args.obstacles}, "
+            f"{attack_txt}, test seed {args.seed}",
+            min_width=60,
+        )
+        t.add_column("metric")
+        multi = len(m["sets"]) > 1
+        for set_label in m["sets"] if multi else []:
+            t.add_column(f"set {set_label}", justify="right")
+        t.add_column("all" if multi else "value", justify="right")
+        t.add_column("95% CI (bootstrap)", justify="right")
+        t.add_row(
+            "cases",
+            *([str(s["cases"]) for s in m["sets"].values()] if multi else []),
+            str(m["cases"]),
+            "",
+        )
+        for name, key, spec in METRIC_ROWS:
+            per_set = [_fmt(s[key], spec) for s in m["sets"].values()] if multi else []
+            t.add_row(name, *per_set, _fmt(m[key], spec), _ci(m["ci95"].get(key), spec))
+        t.add_row("decisions", *([""] * len(m["sets"]) if multi else []), str(m["decisions"]), "")
+        t.add_row(
+            "compute (s)", *([""] * len(m["sets"]) if multi else []), f"{m['compute_s']:.1f}", ""
+        )
+        console.print(t)
+        b = Table(title=f"{label}: by obstacle count", min_width=60)
+        for col in ("obstacles", "cases", "success", "collision", "timeout", "nav time", "reward"):
+            b.add_column(col, justify="right")
+        for n, g in m["by_obstacles"].items():
+            b.add_row(
+                n,
+                str(g["cases"]),
+                _fmt(g["success_rate"]),
+                _fmt(g["collision_rate"]),
+                _fmt(g["timeout_rate"]),
+                _fmt(g["nav_time"]),
+                _fmt(g["reward"], ".4f"),
+            )
+        console.print(b)
+    console.print(f"wall time {results['wall_time_s']:.1f} s ({results['settings']['jobs']} jobs)")
+    if args.json is not None:
+        write_json_atomic(args.json, results)
+        console.print(f"wrote {args.json}")
+    if args.csv is not None:
+        write_csv_atomic(args.csv, CSV_HEADER, _csv_rows(results))
+        console.print(f"wrote {args.csv}")
+    return 0
