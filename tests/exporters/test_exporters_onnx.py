@@ -82,9 +82,8 @@ def test_parity_on_simulator_and_random_states(causal):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("backbone", "state"), [("lstm-rl", "noncausal"), ("lstm-rl", "v6")])
-def test_parity_on_1000_observations(tmp_path, backbone, state):
-    module = _module(state, backbone)
+def test_parity_on_1000_observations(tmp_path):
+    module = _module("v6")  # history inputs too
     path = tmp_path / "m.onnx"
     export_onnx(module, path)
     samples = sim_samples(module.spec, 500, seed=2) + random_samples(module.spec, 500, seed=3)

@@ -83,3 +83,22 @@ def test_bundled_planner_runs_without_torch(name):
     if not path.is_file():
         pytest.skip(f"bundled model {path.name} not exported yet")
     assert _run(name).startswith("OK")
+
+
+def test_embedding_example_runs_without_torch():
+    """examples/01_embed_planner.py with the heavy packages blocked."""
+    from pathlib import Path
+
+    if not bundled_model_path("cd-lstm-rl").is_file():
+        pytest.skip("bundled model cd-lstm-rl.onnx not exported yet")
+    example = Path(__file__).resolve().parents[2] / "examples" / "01_embed_planner.py"
+    code = SCRIPT.split("import numpy as np")[0] + (
+        f"import runpy, sys; sys.argv = [{str(example)!r}]\n"
+        f"try:\n    runpy.run_path({str(example)!r}, run_name='__main__')\n"
+        "except SystemExit as e:\n    assert e.code == 0, e.code\n"
+        "loaded = [m for m in sys.modules if any(m == b or m.startswith(b + '.') for b in BLOCKED)]\n"
+        "assert not loaded, loaded\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "goal reached" in out.stdout

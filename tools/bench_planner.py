@@ -1,0 +1,215 @@
+"""Benchmark ``Planner.step`` against torch eager and a CrowdNav-style per-action loop.
+
+Measures, in one run and on one thread each:
+
+* ``Planner.step`` latency (median, p99) for n = 0, 1, 5, 10, 20, 50 obstacles (the ONNX graph
+  plus the runtime's validation and packing: what a robot pays per tick);
+* the same decision by the torch ``DecisionModule`` in eager mode (batch of one robot);
+* a CrowdNav-style ``predict``: for each of the 81 actions, propagate in Python, compute the
+  reward in Python and run one batch-of-1 forward of the value network (81 forwards);
+* ``step_batch`` throughput (decisions per second) for several robot counts at n = 10.
+
+Usage::
+
+    python tools/bench_planner.py                       # bundled cd-lstm-rl + its trained run
+    python tools/bench_planner.py --run runs/NAME --model model.onnx --json bench.json
+
+The torch module comes from ``--run`` (a run dir or .pt; default: the causal paper run when it
+exists, else an untrained module: speed does not depend on the weights). The ONNX graph is
+``--model`` (default: the bundled ``cd-lstm-rl`` when installed, else an export of the module).
+Numbers are wall-clock on a shared machine: read medians, and ratios from the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+N_OBSTACLES = (0, 1, 5, 10, 20, 50)
+BATCHES = (1, 8, 32, 128)
+DEFAULT_RUN = Path("runs/paper-lstm-rl-causal-s0")
+
+
+def _times(fn, repeats: int, warmup: int = 20) -> np.ndarray:
+    for _ in range(warmup):
+        fn()
+    out = np.empty(repeats)
+    for i in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out[i] = time.perf_counter() - t0
+    return out * 1e3  # ms
+
+
+def _stats(t: np.ndarray) -> dict[str, float]:
+    return {"median": float(np.median(t)), "p99": float(np.percentile(t, 99))}
+
+
+def crowdnav_style_predict(module, robot, obstacles, mask):
+    """CrowdNav ``MultiHumanRL.predict`` structure: a Python loop over the 81 actions, each with
+    Python-side propagation and reward and one batch-of-1 value-network forward."""
+    import torch
+
+    from cdplan.runtime import action_set
+
+    r = robot[0].numpy().astype(np.float64)
+    obs = obstacles[0].numpy().astype(np.float64)
+    dt, v_pref, radius = module.dt, float(r[6]), float(r[7])
+    gamma = module.gamma ** (dt * v_pref)
+    obs_next = obs.copy()
+    obs_next[:, 0:2] += obs[:, 2:4] * dt
+    pad = torch.zeros(1, 1, 5)
+    cur = (robot, torch.cat([obstacles, pad], dim=1), torch.cat([mask, torch.zeros(1, 1)], dim=1))
+    nxt_obst = torch.cat([torch.as_tensor(obs_next, dtype=torch.float32)[None], pad], dim=1)
+    best, best_q = 0, -math.inf
+    for i, v in enumerate(action_set(v_pref)):
+        p = r[0:2] + v * dt
+        reward = 0.0  # CrowdNav's compute_reward: loop over humans
+        d_min = math.inf
+        for o in obs_next:
+            d = math.hypot(p[0] - o[0], p[1] - o[1]) - radius - o[4]
+            d_min = min(d_min, d)
+        if d_min < 0:
+            reward = -0.25
+        elif math.hypot(p[0] - r[4], p[1] - r[5]) < radius:
+            reward = 1.0
+        elif d_min < 0.2:
+            reward = (d_min - 0.2) * 0.5 * dt
+        robot_next = torch.tensor(
+            [[p[0], p[1], v[0], v[1], r[4], r[5], v_pref, radius]], dtype=torch.float32
+        )
+        states, actions = [], []
+        for k in module.spec.state_lags:
+            states.append((robot_next, nxt_obst, cur[2]) if k == 0 else cur)
+        for _ in module.spec.action_lags:
+            actions.append(torch.tensor([list(v)], dtype=torch.float32))
+        with torch.no_grad():
+            value = float(module.value(states, actions, [list(range(len(states)))]))
+        q = reward + gamma * value
+        if q > best_q:
+            best, best_q = i, q
+    return best
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--run", default=None, help="run dir or .pt of the torch module")
+    ap.add_argument("--model", default=None, help=".onnx graph for Planner (default: bundled)")
+    ap.add_argument("--repeats", type=int, default=400, help="timed calls per point (default 400)")
+    ap.add_argument(
+        "--crowdnav-repeats", type=int, default=15, help="CrowdNav-loop calls per point"
+    )
+    ap.add_argument("--json", default=None, help="write the results as JSON here")
+    args = ap.parse_args(argv)
+
+    import torch
+
+    from cdplan.runtime import Planner, bundled_model_path
+    from cdplan.train import DecisionModule, load_decision_module
+    from exporters import export_onnx
+    from exporters._speed import scene
+
+    torch.set_num_threads(1)
+    torch.set_num_interop_threads(1)
+    run = args.run or (DEFAULT_RUN if DEFAULT_RUN.exists() else None)
+    if run is not None:
+        module, module_src = load_decision_module(run), str(run)
+    else:
+        torch.manual_seed(0)
+        module, module_src = DecisionModule(backbone="lstm-rl", state="causal"), "untrained"
+    module.eval()
+    tmp = tempfile.TemporaryDirectory()
+    if args.model:
+        model = Path(args.model)
+    elif bundled_model_path("cd-lstm-rl").is_file():
+        model = bundled_model_path("cd-lstm-rl")
+    else:
+        model = Path(tmp.name) / "bench.onnx"
+        export_onnx(module, model)
+    planner = Planner.load(model, threads=1)
+    print(f"planner graph: {model}\ntorch module: {module_src} ({module.backbone}, {module.state})")
+    print(f"repeats {args.repeats} (CrowdNav loop {args.crowdnav_repeats}); one thread each\n")
+
+    rows = []
+    header = (
+        f"{'n':>3} | {'Planner.step ms':>18} | {'torch eager ms':>16} | "
+        f"{'CrowdNav loop ms':>16} | {'x eager':>7} | {'x CrowdNav':>10}"
+    )
+    print(header)
+    print("-" * len(header))
+    for n in N_OBSTACLES:
+        obs = scene(n, seed=n)
+        t_plan = _times(lambda obs=obs: planner.step(obs), args.repeats)
+        robot = torch.as_tensor(obs.robot_vector()[None], dtype=torch.float32)
+        obst = torch.as_tensor(obs.obstacles[None], dtype=torch.float32).reshape(1, n, 5)
+        mask = torch.ones(1, n)
+        with torch.no_grad():
+            t_torch = _times(
+                lambda r=robot, o=obst, m=mask: module(r, o, m),
+                max(50, args.repeats // 4),
+                warmup=5,
+            )
+        t_crowd = _times(
+            lambda r=robot, o=obst, m=mask: crowdnav_style_predict(module, r, o, m),
+            args.crowdnav_repeats,
+            warmup=2,
+        )
+        p, e, c = _stats(t_plan), _stats(t_torch), _stats(t_crowd)
+        rows.append(
+            {
+                "n": n,
+                "planner": p,
+                "torch_eager": e,
+                "crowdnav_loop": c,
+                "x_eager": e["median"] / p["median"],
+                "x_crowdnav": c["median"] / p["median"],
+            }
+        )
+        print(
+            f"{n:>3} | {p['median']:7.3f} (p99 {p['p99']:6.3f}) | {e['median']:16.3f} | "
+            f"{c['median']:16.2f} | {rows[-1]['x_eager']:7.1f} | {rows[-1]['x_crowdnav']:10.0f}"
+        )
+
+    print("\nstep_batch throughput at n = 10 (one session.run per call)")
+    batch_rows = []
+    for b in BATCHES:
+        obs = [scene(10, seed=100 + i) for i in range(b)]
+        planner.reset()
+        t = _times(
+            lambda obs=obs: planner.step_batch(obs),
+            max(20, args.repeats // max(1, b // 4)),
+            warmup=5,
+        )
+        med = float(np.median(t))
+        batch_rows.append({"robots": b, "median_ms": med, "decisions_per_s": b / med * 1e3})
+        print(f"  {b:>4} robots: {med:8.3f} ms per call, {b / med * 1e3:9.0f} decisions/s")
+
+    ten = next(r for r in rows if r["n"] == 10)
+    print(
+        f"\nn = 10: Planner.step median {ten['planner']['median']:.3f} ms (target <= 0.35), "
+        f"{ten['x_crowdnav']:.0f}x the CrowdNav-style loop (target >= 30x), "
+        f"{ten['x_eager']:.1f}x torch eager"
+    )
+    if args.json:
+        from exporters._onnx import atomic_write_bytes
+
+        result = {
+            "model": str(model),
+            "module": module_src,
+            "latency": rows,
+            "step_batch": batch_rows,
+        }
+        atomic_write_bytes(args.json, (json.dumps(result, indent=2) + "\n").encode())
+    tmp.cleanup()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
