@@ -173,7 +173,7 @@ def main() -> None:
     try:
         app = ViewerApp(
             server=server,
-            spec=CaseSpec(obstacles=args.obstacles, seed=0),
+            spec=CaseSpec(scenario=args.scenario, obstacles=args.obstacles, seed=0),
             planners=["orca", "straight"],
         )
         ticks = []
