@@ -96,7 +96,8 @@ def test_embedding_example_runs_without_torch():
         f"import runpy, sys; sys.argv = [{str(example)!r}]\n"
         f"try:\n    runpy.run_path({str(example)!r}, run_name='__main__')\n"
         "except SystemExit as e:\n    assert e.code == 0, e.code\n"
-        "loaded = [m for m in sys.modules if any(m == b or m.startswith(b + '.') for b in BLOCKED)]\n"
+        "loaded = [m for m in sys.modules\n"
+        "          if any(m == b or m.startswith(b + '.') for b in BLOCKED)]\n"
         "assert not loaded, loaded\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
