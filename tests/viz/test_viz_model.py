@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cdplan.runtime import bundled_model_path
 from cdplan.sim import CrowdNavEnv, ORCAPolicy, make_cases, run_episode
-from cdplan.viz import CaseSpec, Episode, ViewerModel, live_model
+from cdplan.viz import CaseSpec, Episode, ViewerModel, available_planners, live_model
 from cdplan.viz._live import make_planner_policy
 
 
@@ -88,3 +89,24 @@ def test_bad_planner_and_case_inputs_raise_clear_errors(tmp_path):
     model = live_model(CaseSpec(obstacles=1), ["orca"])
     with pytest.raises(ValueError, match=r"runners: expected one per track \(1\), got 2"):
         ViewerModel(model.episode, model.runners * 2)
+
+
+HAVE_BUNDLED = all(bundled_model_path(n).is_file() for n in ("cd-lstm-rl", "lstm-rl"))
+
+
+@pytest.mark.skipif(not HAVE_BUNDLED, reason="bundled models not in cdplan/models yet")
+def test_bundled_planners_side_by_side_and_by_path():
+    model = live_model(CaseSpec(obstacles=5, seed=0, index=3), ["cd-lstm-rl", "lstm-rl"])
+    assert "cd-lstm-rl" in available_planners() and "lstm-rl" in available_planners()
+    for _ in range(6):
+        model.advance()
+    causal, plain = model.episode.tracks
+    assert (causal.name, plain.name) == ("cd-lstm-rl", "lstm-rl")
+    assert len(causal.frames) == len(plain.frames) == 7
+    by_path = live_model(
+        CaseSpec(obstacles=5, seed=0, index=3), [str(bundled_model_path("lstm-rl"))]
+    )
+    for _ in range(6):
+        by_path.advance()
+    for a, b in zip(by_path.episode.tracks[0].frames, plain.frames, strict=True):
+        np.testing.assert_allclose(a.robot_pos, b.robot_pos)
