@@ -59,13 +59,13 @@ def test_planner_exception_hovers(flight):
 
 def test_nan_and_over_limit_commands_never_leave_the_bridge(flight):
     planner = FlakyPlanner(nan_on={2, 6}, fast_on={3, 4, 7})
-    f = flight(planner=planner, bridge_kw={"max_speed": 0.8, "max_vertical_speed": 0.5})
+    f = flight(planner=planner, bridge_kw={"max_speed": 0.9, "max_vertical_speed": 0.5})
     r = f.report
     assert r.outcome == "reached", r.to_text()
     sp = f.setpoints()
     assert len(sp) > 10 and np.all(np.isfinite(sp[:, 2:5]))
     speed = np.linalg.norm(sp[:, 2:5], axis=1)
-    assert speed.max() <= 0.8 + 1e-6  # float32 on the wire
+    assert speed.max() <= 0.9 + 1e-6  # float32 on the wire
     assert np.all(np.abs(sp[:, 4]) <= 0.5 + 1e-6)
     assert r.clamped_setpoints >= 5
 
@@ -111,10 +111,12 @@ def test_loss_latency_and_traffic_kinds(flight, traffic):
     assert f.mock.config.faults.loss_pct == 10.0 and f.mock._faulty.dropped > 0
 
 
-def test_signed_flight(flight):
-    f = flight(mock_kw={"signing_key": KEY}, bridge_kw={"signing_key": KEY}, flavor="ardupilot")
+def test_signed_flight_then_land(flight):
+    f = flight(mock_kw={"signing_key": KEY}, bridge_kw={"signing_key": KEY, "on_goal": "land"},
+               flavor="ardupilot")
     assert f.report.outcome == "reached" and f.report.signed, f.report.to_text()
     assert f.mock.rejected_signatures == 0
+    assert f.mock.vehicle.mode_name() == "LAND"
 
 
 def test_wrong_key_is_rejected_both_ways(flight):
@@ -128,9 +130,3 @@ def test_wrong_key_is_rejected_both_ways(flight):
     f = flight(mock_kw={"signing_key": KEY}, bridge_kw={"setup_timeout_s": 1.5})
     assert f.report.outcome == "aborted" and "failed within" in f.report.reason
     assert f.mock.rejected_signatures > 0 and f.mock.commands == []
-
-
-def test_land_on_goal(flight):
-    f = flight(bridge_kw={"on_goal": "land"}, flavor="ardupilot")
-    assert f.report.outcome == "reached", f.report.to_text()
-    assert f.mock.vehicle.mode_name() == "LAND"
