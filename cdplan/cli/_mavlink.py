@@ -49,9 +49,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "mavlink",
         help="fly a PX4 / ArduPilot vehicle with the planner over MAVLink (or a mock: --mock)",
-        description="MAVLink 2 bridge: waits for the vehicle, takes off (PX4: OFFBOARD + arm; "
-        "ArduPilot: GUIDED + arm + takeoff), streams the planner's velocity setpoints every "
-        "tick with obstacles from other MAVLink systems / ADS-B, and prints a flight report. "
+        description="MAVLink 2 bridge: waits for the vehicle, takes off (PX4: OFFBOARD + arm;\n"
+        "ArduPilot: GUIDED + arm + takeoff), streams the planner's velocity setpoints every\n"
+        "tick with obstacles from other MAVLink systems / ADS-B, and prints a flight report.\n"
         "Docs: docs/mavlink.md.",
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -276,6 +276,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import sys
+    from typing import Any
+
+    import numpy as np
 
     from cdplan.bridges.mavlink import BridgeConfig, MavlinkBridge, load_planner
     from cdplan.bridges.mavlink._connection import (
@@ -336,9 +339,35 @@ def run(args: argparse.Namespace) -> int:
     )
     planner, label = load_planner(args.planner, dt=args.dt)
 
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    console = Console(stderr=True, highlight=False)
+    progress = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.fields[status]}"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+        disable=args.quiet,
+    )
+    task = progress.add_task("flight", total=1.0, status="connecting")
+    start_dist = max(1e-6, float(np.hypot(goal[0] - start[0], goal[1] - start[1])))
+
     def log(msg: str) -> None:
         if not args.quiet:
-            print(f"cdplan mavlink: {msg}", file=sys.stderr, flush=True)
+            console.print(f"cdplan mavlink: {msg}", markup=False)
+
+    def on_tick(state: Any) -> None:
+        dist = float(np.hypot(*(state.goal_world - state.pos_world)))
+        sep = "-" if state.min_separation_m is None else f"{state.min_separation_m:.2f} m"
+        progress.update(
+            task,
+            completed=min(1.0, max(0.0, 1.0 - dist / start_dist)),
+            status=f"{state.phase} alt {state.altitude_m:.1f} m, to goal "
+            f"{dist:.1f} m, min sep {sep}",
+        )
 
     link = open_link(
         parse_connection(connection, allow_remote=args.allow_remote),
@@ -353,9 +382,12 @@ def run(args: argparse.Namespace) -> int:
             extra += ["--signing-key", args.signing_key]
         mock = MockProcess(flavor=args.mock, port=port, args=[*extra, *args.mock_arg]).start()
         log(f"started mock {args.mock} autopilot (pid {mock.proc.pid}) -> udp port {port}")
-    bridge = MavlinkBridge(config=config, planner=planner, planner_name=label, link=link, log=log)
+    bridge = MavlinkBridge(
+        config=config, planner=planner, planner_name=label, link=link, log=log, on_tick=on_tick
+    )
     try:
-        report = bridge.fly()
+        with progress:
+            report = bridge.fly()
     finally:
         bridge.close()
         if mock is not None:

@@ -20,9 +20,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "mock-autopilot",
         help="run a mock PX4 / ArduPilot autopilot with ORCA obstacle vehicles (MAVLink 2, UDP)",
-        description="A separate process speaking real MAVLink 2 with PX4 or ArduPilot "
-        "conventions: system 1 is the vehicle (first-order velocity response), obstacle "
-        "vehicles (one system id and one MAVLink encoder each) cross its path driven by the "
+        description="A separate process speaking real MAVLink 2 with PX4 or ArduPilot\n"
+        "conventions: system 1 is the vehicle (first-order velocity response); obstacle\n"
+        "vehicles (one system id and one MAVLink encoder each) cross its path, driven by the\n"
         "simulator's ORCA. Docs: docs/mavlink.md.",
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,

@@ -112,8 +112,11 @@ def test_loss_latency_and_traffic_kinds(flight, traffic):
 
 
 def test_signed_flight_then_land(flight):
-    f = flight(mock_kw={"signing_key": KEY}, bridge_kw={"signing_key": KEY, "on_goal": "land"},
-               flavor="ardupilot")
+    f = flight(
+        mock_kw={"signing_key": KEY},
+        bridge_kw={"signing_key": KEY, "on_goal": "land"},
+        flavor="ardupilot",
+    )
     assert f.report.outcome == "reached" and f.report.signed, f.report.to_text()
     assert f.mock.rejected_signatures == 0
     assert f.mock.vehicle.mode_name() == "LAND"
