@@ -649,10 +649,18 @@ class MavlinkBridge:
                 P.CMD_COMPONENT_ARM_DISARM,
                 None,
             )
-            self._command(P.CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, cfg.altitude_m)
-            ok = self._spin(2.0, until=lambda: P.CMD_NAV_TAKEOFF in self._own.acks)
-            result = self._own.acks.get(P.CMD_NAV_TAKEOFF)
-            if not ok or result != P.RESULT_ACCEPTED:
+            if self._altitude() > 0.5:
+                # already flying: ArduPilot refuses NAV_TAKEOFF in the air, GUIDED velocity works
+                self._event(f"already airborne at {self._altitude():.2f} m: no takeoff")
+                self._climb(frame)
+                return
+            result = None
+            for _attempt in range(3):  # the command or its ACK may be lost: retry
+                self._command(P.CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, cfg.altitude_m)
+                if self._spin(1.0, until=lambda: P.CMD_NAV_TAKEOFF in self._own.acks):
+                    result = self._own.acks[P.CMD_NAV_TAKEOFF]
+                    break
+            if result != P.RESULT_ACCEPTED:
                 raise BridgeAbort(f"takeoff refused (COMMAND_ACK result {result})")
             self._event(f"takeoff to {cfg.altitude_m:.1f} m accepted")
             self._climb(frame, takeoff_command=True)
@@ -666,7 +674,12 @@ class MavlinkBridge:
 
         def tick() -> None:
             self._check_mode()
-            if not takeoff_command:  # PX4: climb with velocity setpoints
+            if self._now() - self._own.stamp > cfg.position_timeout_s:
+                self._stale_ticks += 1
+                self._hover_ticks += 1
+                if not takeoff_command:
+                    self._send_velocity(self._hover_vel())  # climbing blind: hover instead
+            elif not takeoff_command:  # PX4: climb with velocity setpoints
                 vz = altitude_hold_vz(
                     float(self._own.pos_ned[2]),
                     altitude_m=cfg.altitude_m,
