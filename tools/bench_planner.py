@@ -98,6 +98,45 @@ def crowdnav_style_predict(module, robot, obstacles, mask):
     return best
 
 
+def lstm_floor_ms(n: int, repeats: int, *, hidden: int = 50, features: int = 14) -> float:
+    """Median ms of onnxruntime's LSTM op alone at the decision graph's shape for n obstacles:
+    81 candidate next states + the current state = 82 sequences of n + 1 rows (pad row)."""
+    import onnxruntime as ort
+    from onnx import TensorProto, helper
+
+    rng = np.random.default_rng(0)
+    w = helper.make_tensor(
+        "W",
+        TensorProto.FLOAT,
+        [1, 4 * hidden, features],
+        rng.normal(0, 0.1, 4 * hidden * features).astype(np.float32),
+    )
+    r = helper.make_tensor(
+        "R",
+        TensorProto.FLOAT,
+        [1, 4 * hidden, hidden],
+        rng.normal(0, 0.1, 4 * hidden * hidden).astype(np.float32),
+    )
+    b = helper.make_tensor(
+        "B", TensorProto.FLOAT, [1, 8 * hidden], np.zeros(8 * hidden, np.float32)
+    )
+    node = helper.make_node("LSTM", ["x", "W", "R", "B"], ["", "h"], hidden_size=hidden)
+    graph = helper.make_graph(
+        [node],
+        "lstm",
+        [helper.make_tensor_value_info("x", TensorProto.FLOAT, ["seq", "batch", features])],
+        [helper.make_tensor_value_info("h", TensorProto.FLOAT, [1, "batch", hidden])],
+        initializer=[w, r, b],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = 1
+    so.inter_op_num_threads = 1
+    sess = ort.InferenceSession(model.SerializeToString(), so, providers=["CPUExecutionProvider"])
+    x = rng.normal(0, 1, (n + 1, 82, features)).astype(np.float32)
+    return float(np.median(_times(lambda: sess.run(None, {"x": x}), repeats)))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--run", default=None, help="run dir or .pt of the torch module")
@@ -190,6 +229,14 @@ def main(argv: list[str] | None = None) -> int:
         med = float(np.median(t))
         batch_rows.append({"robots": b, "median_ms": med, "decisions_per_s": b / med * 1e3})
         print(f"  {b:>4} robots: {med:8.3f} ms per call, {b / med * 1e3:9.0f} decisions/s")
+
+    print("\nwhat limits it: onnxruntime's LSTM op alone at the graph's shape (82 x (n + 1) steps)")
+    floor_rows = []
+    for n in N_OBSTACLES:
+        f = lstm_floor_ms(n, args.repeats)
+        p = next(r for r in rows if r["n"] == n)["planner"]["median"]
+        floor_rows.append({"n": n, "lstm_ms": f, "rest_ms": p - f})
+        print(f"  n = {n:>2}: LSTM op {f:6.3f} ms, rest of the graph + runtime {p - f:6.3f} ms")
 
     ten = next(r for r in rows if r["n"] == 10)
     print(

@@ -47,6 +47,25 @@ FORMAT_VERSION = 1
 KNOWN_FORMAT_VERSIONS = (1,)
 OUTPUT_NAMES = ("q", "action", "velocity")
 ACTION_ORDER = "0 = stop; then index = 1 + heading_j * 5 + speed_i (CrowdNav product order)"
+#: The top-level keys of format version 1 (``training`` and ``provenance`` are free-form).
+_TOP_LEVEL_KEYS = frozenset(
+    {
+        "format",
+        "format_version",
+        "backbone",
+        "state",
+        "actions",
+        "dt",
+        "gamma",
+        "defaults",
+        "inputs",
+        "outputs",
+        "fixed_obstacles",
+        "quantization",
+        "training",
+        "provenance",
+    }
+)
 #: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
 _ACTION_TOL = 1e-6
 
@@ -162,6 +181,12 @@ class ModelSpec:
             raise ValueError(
                 f"model spec: unknown format version {version}; this cdplan understands "
                 f"{list(KNOWN_FORMAT_VERSIONS)} (upgrade cdplan to load newer models)"
+            )
+        unknown = sorted(set(d) - _TOP_LEVEL_KEYS)
+        if unknown:
+            raise ValueError(
+                f"model spec: unknown fields {unknown} for format version {version} "
+                f"(known: {sorted(_TOP_LEVEL_KEYS)})"
             )
         state = _require(d, "state", dict)
         state_name = _require(state, "name", str, "model spec 'state'")

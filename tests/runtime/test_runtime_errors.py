@@ -95,6 +95,7 @@ def test_model_without_metadata_is_refused(model_dir, tmp_path):
             "state_lags: expected distinct increasing",
         ),
         (lambda d: "{not json", "is not valid JSON"),
+        (lambda d: d.update(colour="red"), r"unknown fields \['colour'\] for format version 1"),
     ],
 )
 def test_model_with_unknown_spec_is_refused(model_dir, tmp_path, edit, match):
