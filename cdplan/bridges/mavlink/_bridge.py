@@ -437,13 +437,21 @@ class MavlinkBridge:
             self.config.vehicle_sysid, P.AUTOPILOT_COMPONENT_ID, command, 0, *p
         )
 
+    def _command_was_unsafe(self, vel_ned: np.ndarray) -> bool:
+        """Non-finite, or horizontally faster than the limit (what ``clamped_setpoints`` counts;
+        trimming the altitude-hold component to fit the 3D limit is routine, not counted)."""
+        v = np.asarray(vel_ned, dtype=np.float64)
+        if not np.all(np.isfinite(v)):
+            return True
+        return bool(math.hypot(v[0], v[1]) > self.config.max_speed * (1 + 1e-6))
+
     def _send_velocity(self, vel_ned: np.ndarray) -> np.ndarray:
         """Clamp and send one velocity setpoint (NED, m/s); returns what was sent."""
         cfg = self.config
         v, changed = safe_velocity_ned(
             vel_ned, max_speed=cfg.max_speed, max_vertical_speed=cfg.max_vertical_speed
         )
-        if changed:
+        if changed and self._command_was_unsafe(vel_ned):
             self._clamped += 1
         t_ms = int((self._now() - self._t0) * 1000) & 0xFFFFFFFF
         self.link.mav.set_position_target_local_ned_send(
