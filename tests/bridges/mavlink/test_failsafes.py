@@ -133,3 +133,9 @@ def test_wrong_key_is_rejected_both_ways(flight):
     f = flight(mock_kw={"signing_key": KEY}, bridge_kw={"setup_timeout_s": 1.5})
     assert f.report.outcome == "aborted" and "failed within" in f.report.reason
     assert f.mock.rejected_signatures > 0 and f.mock.commands == []
+
+
+def test_time_limit_gives_timeout(flight):
+    f = flight(bridge_kw={"time_limit_s": 0.6, "trajectory_csv": None})
+    assert f.report.outcome == "timeout" and f.report.exit_code == 1
+    assert "goal not reached within 0.6 s" in f.report.reason
