@@ -21,6 +21,12 @@ _FIELDS: list[tuple[str, type, str]] = [
     ("il_epochs", int, "passes over the demonstration set"),
     ("il_lr", float, "imitation learning rate (SGD)"),
     ("il_safety_space", float, "ORCA demonstrator's safety space (m), robot invisible"),
+    (
+        "demo_targets",
+        str,
+        "targets of demonstration transitions kept in replay: mc (their Monte-Carlo returns, "
+        "as CrowdNav) or td (bootstrapped like RL transitions)",
+    ),
     ("rl_episodes", int, "RL episodes N_e"),
     ("rl_lr", float, "RL learning rate (SGD)"),
     ("momentum", float, "SGD momentum (imitation and RL)"),

@@ -38,6 +38,11 @@ class TrainConfig:
     il_epochs: int = _f(20, "passes over the demonstration set")
     il_lr: float = _f(0.01, "imitation learning rate (SGD)")
     il_safety_space: float = _f(0.15, "ORCA demonstrator's safety space (m), robot invisible")
+    demo_targets: str = _f(
+        "mc",
+        "targets of demonstration transitions kept in replay: mc (their Monte-Carlo returns, "
+        "as CrowdNav) or td (bootstrapped like RL transitions)",
+    )
     rl_episodes: int = _f(2000, "RL episodes N_e")
     rl_lr: float = _f(0.001, "RL learning rate (SGD)")
     momentum: float = _f(0.9, "SGD momentum (imitation and RL)")
@@ -60,6 +65,8 @@ class TrainConfig:
             raise ValueError(f"backbone: expected one of {list(BACKBONES)}, got {self.backbone!r}")
         if self.state not in STATE_VARIANTS:
             raise ValueError(f"state: expected one of {sorted(STATE_VARIANTS)}, got {self.state!r}")
+        if self.demo_targets not in ("mc", "td"):
+            raise ValueError(f"demo_targets: expected 'mc' or 'td', got {self.demo_targets!r}")
         if not 0 <= self.obstacles_low <= self.obstacles_high:
             raise ValueError(
                 "obstacles: expected 0 <= obstacles_low <= obstacles_high, got "

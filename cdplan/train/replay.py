@@ -6,6 +6,8 @@ Stored per transition, in one preallocated tensor per field (no Python object pe
   [L, M, 14], rotated action lags [A, 2]), so an SGD step runs only the network;
 * C_{t+1} raw (robot [L, 8], obstacles [L, M, 5], mask [L, M], actions [A, 2]), from which the
   target network's value is computed;
+* ``fixed`` / ``fixed_value``: demonstration transitions may carry a fixed regression target
+  (their Monte-Carlo return; CrowdNav keeps its imitation samples with those values in memory);
 * r_t, done, and ``target_value`` = V_target(C_{t+1}) under the *current* target network,
   refreshed for the whole memory whenever the target net changes and for each new episode as it
   is stored. A sampled TD target ``r + gamma^(dt v_pref) * target_value`` therefore equals
@@ -93,6 +95,10 @@ class ReplayMemory:
         self.reward = torch.zeros(c)
         self.done = torch.zeros(c)
         self.target_value = torch.zeros(c)
+        #: 1 where the transition's regression target is fixed (a demonstration's Monte-Carlo
+        #: return, as CrowdNav keeps its imitation samples in memory), 0 for a TD target.
+        self.fixed = torch.zeros(c)
+        self.fixed_value = torch.zeros(c)
         self.size = 0
         self.pos = 0
 
@@ -105,12 +111,14 @@ class ReplayMemory:
         rewards: list[float],
         terminal: bool,
         value_net,
+        fixed_values: np.ndarray | None = None,
     ) -> torch.Tensor | None:
         """Store an episode: ``states`` C_0..C_T (T + 1 entries), ``rewards`` r_0..r_{T-1}.
 
         ``terminal``: the last transition ends the episode (success or collision, so its TD
-        target is the reward alone). ``value_net`` prepares C_t (weight-free). Returns the
-        slots written; refresh their ``target_value`` before sampling them.
+        target is the reward alone). ``value_net`` prepares C_t (weight-free).
+        ``fixed_values`` (n,): regress these instead of TD targets (demonstrations' returns).
+        Returns the slots written; refresh their ``target_value`` before sampling them.
         """
         n = len(rewards)
         if len(states) != n + 1:
@@ -128,6 +136,12 @@ class ReplayMemory:
             self.cur[f][idx] = prep[f]
         self.reward[idx] = torch.as_tensor(rewards, dtype=torch.float32)
         self.done[idx] = done
+        if fixed_values is None:
+            self.fixed[idx] = 0.0
+            self.fixed_value[idx] = 0.0
+        else:
+            self.fixed[idx] = 1.0
+            self.fixed_value[idx] = torch.as_tensor(np.asarray(fixed_values), dtype=torch.float32)
         self.pos = int((self.pos + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
         return idx
@@ -157,6 +171,8 @@ class ReplayMemory:
         out["reward"] = self.reward.index_select(0, idx)
         out["done"] = self.done.index_select(0, idx)
         out["target_value"] = self.target_value.index_select(0, idx)
+        out["fixed"] = self.fixed.index_select(0, idx)
+        out["fixed_value"] = self.fixed_value.index_select(0, idx)
         return out
 
     def state_dict(self) -> dict[str, torch.Tensor]:
@@ -167,6 +183,8 @@ class ReplayMemory:
         d["reward"] = self.reward[:n].clone()
         d["done"] = self.done[:n].clone()
         d["target_value"] = self.target_value[:n].clone()
+        d["fixed"] = self.fixed[:n].clone()
+        d["fixed_value"] = self.fixed_value[:n].clone()
         d["pos_size"] = torch.tensor([self.pos, self.size], dtype=torch.int64)
         return d
 
@@ -181,4 +199,6 @@ class ReplayMemory:
         self.reward[:size] = d["reward"]
         self.done[:size] = d["done"]
         self.target_value[:size] = d["target_value"]
+        self.fixed[:size] = d["fixed"]
+        self.fixed_value[:size] = d["fixed_value"]
         self.pos, self.size = pos, size

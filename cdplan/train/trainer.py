@@ -13,8 +13,9 @@ the *online* network (CrowdNav's explorer; the paper's line 12 names the target 
 episodes run in lockstep groups of ``parallel_envs`` and the group's
 ``len(group) * batches_per_episode`` SGD batches run after the group ends; the target net is
 refreshed at the end of the group in which a multiple of ``target_update`` episodes is reached;
-demonstration transitions stay in the replay memory (as in CrowdNav, whose imitation samples
-remain in memory during RL).
+demonstration transitions stay in the replay memory with their Monte-Carlo returns as fixed
+targets (as in CrowdNav, whose imitation samples keep their values in memory during RL;
+``demo_targets="td"`` bootstraps them like RL transitions instead).
 """
 
 from __future__ import annotations
@@ -231,10 +232,12 @@ class _Run:
                 if not r.terminal:
                     continue
                 self.il_demos["stored"] += 1
+                mc = discounted_returns(r.rewards, cfg.time_step, r.v_pref, cfg.gamma)
                 ds_states.extend(r.states[:-1])
-                ds_values.append(discounted_returns(r.rewards, cfg.time_step, r.v_pref, cfg.gamma))
+                ds_values.append(mc)
                 # target values of these slots are filled in by refresh_all_targets below
-                self.memory.push_episode(r.states, r.rewards, True, self.value)
+                fixed = mc if cfg.demo_targets == "mc" else None
+                self.memory.push_episode(r.states, r.rewards, True, self.value, fixed)
             if bar:
                 bar.advance(task, n)
         if ds_states and cfg.il_epochs > 0:
@@ -263,6 +266,8 @@ class _Run:
                     bar.update(task, advance=1, description=f"imitation loss {np.mean(losses):.4f}")
         self.target.load_state_dict(self.value.state_dict())
         self.refresh_all_targets()
+        if cfg.val_cases > 0:
+            self.validate(cfg.val_cases)  # the imitation-only policy, logged as episode 0
         self.phase = "rl"
         self.checkpoint()
 
@@ -339,6 +344,7 @@ class _Run:
                     v_pref = b["rpart"][:, 0, 1]
                     discount = torch.pow(torch.full_like(v_pref, cfg.gamma), cfg.time_step * v_pref)
                     y = b["reward"] + (1.0 - b["done"]) * discount * b["target_value"]
+                    y = torch.where(b["fixed"] > 0.5, b["fixed_value"], y)
                     losses.append(self.sgd_step(b, y, self.optimizer))
             self.episode = e0 + n
             if self.episode // cfg.target_update > e0 // cfg.target_update:
