@@ -272,6 +272,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="write the trajectory log (own vehicle and obstacles per tick) here",
     )
     g.add_argument("--quiet", action="store_true", help="no progress lines, only the report")
+    g.add_argument(
+        "--view",
+        action="store_true",
+        help="show the flight live in the 3D viewer (viser, needs the [viz] extra) on "
+        "http://127.0.0.1:VIEW_PORT",
+    )
+    g.add_argument(
+        "--view-port", type=int, default=8080, help="port of --view (default 8080; next free)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -359,6 +368,15 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             console.print(f"cdplan mavlink: {msg}", markup=False)
 
+    view = None
+    if args.view:
+        from cdplan.viz._flight import FlightView
+
+        view = FlightView.serve(
+            port=args.view_port, name=label, radius=args.radius, v_pref=args.v_pref, dt=args.dt
+        )
+        console.print(f"cdplan mavlink: viewer at {view.url}", markup=False)
+
     def on_tick(state: Any) -> None:
         dist = float(np.hypot(*(state.goal_world - state.pos_world)))
         sep = "-" if state.min_separation_m is None else f"{state.min_separation_m:.2f} m"
@@ -368,6 +386,8 @@ def run(args: argparse.Namespace) -> int:
             status=f"{state.phase} alt {state.altitude_m:.1f} m, to goal "
             f"{dist:.1f} m, min sep {sep}",
         )
+        if view is not None:
+            view.on_tick(state)
 
     link = open_link(
         parse_connection(connection, allow_remote=args.allow_remote),
@@ -392,6 +412,8 @@ def run(args: argparse.Namespace) -> int:
         bridge.close()
         if mock is not None:
             mock.stop()
+        if view is not None:
+            view.close()
     if mock is not None and report.outcome == "aborted" and mock.log_text.strip():
         print("mock autopilot output:\n" + mock.log_text[-2000:], file=sys.stderr)
     print(report.to_text())

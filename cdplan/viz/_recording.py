@@ -50,7 +50,7 @@ def episode_log_path(recording: str | os.PathLike[str]) -> Path:
 def set_camera(server: viser.ViserServer, episode: Episode) -> None:
     """Point new clients' camera at the case from behind the robot's start, looking ahead."""
     start = episode.tracks[0].frames[0].robot_pos if episode.tracks[0].frames else (0.0, -4.0)
-    server.initial_camera.position = (float(start[0]), float(start[1]) - 4.5, 7.5)
+    server.initial_camera.position = (float(start[0]), float(start[1]) - 3.5, 6.5)
     server.initial_camera.look_at = (0.0, 0.0, 0.0)
     server.initial_camera.up = (0.0, 0.0, 1.0)
 

@@ -19,7 +19,8 @@ from ._episode import Episode, Frame, Track
 
 #: Robot colours: the first planner red (the paper's Fig. 4 robot), the second (ghost) blue.
 ROBOT_COLORS = ((220, 40, 40), (40, 90, 230))
-#: Obstacle colours (matplotlib's tab10), cycled by obstacle index as in the paper's Fig. 4.
+#: Obstacle colours (matplotlib's tab10, its red swapped for ochre so no obstacle looks like
+#: the robot), cycled by obstacle index as in the paper's Fig. 4.
 OBSTACLE_COLORS = np.array(
     [
         (31, 119, 180),
@@ -31,7 +32,7 @@ OBSTACLE_COLORS = np.array(
         (127, 127, 127),
         (188, 189, 34),
         (23, 190, 207),
-        (214, 39, 40),
+        (190, 140, 40),
     ],
     dtype=np.float64,
 )
@@ -49,10 +50,10 @@ class SceneStyle:
     #: Obstacle trails show this many past ticks; robot trails show the whole episode.
     obstacle_trail_ticks: int = 16
     #: How far toward white the oldest trail segment fades (0 = no fading, 1 = white).
-    trail_fade: float = 0.85
+    trail_fade: float = 0.75
     #: Velocity arrows show where a body will be in this many seconds.
     arrow_seconds: float = 1.0
-    trail_thickness: float = 0.04
+    trail_thickness: float = 0.06
 
 
 def _unit_cylinder(sections: int = 24) -> tuple[np.ndarray, np.ndarray]:
