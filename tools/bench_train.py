@@ -64,7 +64,7 @@ def main() -> int:
             opt.step()
             value.reapply_constraints()
 
-        def step_prepared(prep=prep, value=value, opt=opt):
+        def step_prepared(prep=prep, value=value, opt=opt, y=y):
             loss = ((value.evaluate(*prepared_value_input(prep)) - y) ** 2).mean()
             opt.zero_grad()
             loss.backward()
@@ -83,9 +83,9 @@ def main() -> int:
         obst, mask = torch.randn(8, 10, 5) * 2, torch.ones(8, 10)
         module.eval()
         with torch.no_grad():
-            t_dec = _median_ms(lambda module=module, r=r: module(r, obst, mask), args.repeats)
+            t_dec = _median_ms(lambda f=module, r=r, o=obst, k=mask: f(r, o, k), args.repeats)
             t_one = _median_ms(
-                lambda module=module, r=r: module(r[:1], obst[:1], mask[:1]), args.repeats
+                lambda f=module, r=r, o=obst, k=mask: f(r[:1], o[:1], k[:1]), args.repeats
             )
         print(
             f"{state:9s} decision forward (81 candidates, 10 obstacles): 8 robots {t_dec:.2f} ms,"
