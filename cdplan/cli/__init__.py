@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "export": "cdplan.cli._export",
     "demo": "cdplan.cli._demo",
     "eval": "cdplan.cli._eval",
+    "reproduce": "cdplan.cli._reproduce",
 }
 
 

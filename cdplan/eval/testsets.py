@@ -105,6 +105,8 @@ class TestSet:
     index); defaults to ``seed``.
     """
 
+    __test__ = False  # not a pytest test class despite its name
+
     label: str
     obstacles: ObstacleSpec
     cases: int
