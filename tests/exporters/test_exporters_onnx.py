@@ -83,7 +83,7 @@ def test_parity_on_simulator_and_random_states(causal):
 
 @pytest.mark.slow
 def test_parity_on_1000_observations(tmp_path):
-    module = _module("v6")  # history inputs too
+    module = _module("causal")  # the shipped variant
     path = tmp_path / "m.onnx"
     export_onnx(module, path)
     samples = sim_samples(module.spec, 500, seed=2) + random_samples(module.spec, 500, seed=3)
