@@ -180,7 +180,7 @@ class ViewerApp:
 
         @g["tick"].on_update
         def _(event: Any) -> None:
-            if event.client is None:  # our own update from refresh(), not the user's drag
+            if event.client_id is None:  # our own update from refresh(), not a user drag
                 return
             self.pause()
             self.seek(int(event.target.value))
@@ -363,6 +363,10 @@ class ViewerApp:
         stop = stop or threading.Event()
         while not stop.is_set():
             t0 = time.monotonic()
-            self.tick()
+            try:
+                self.tick()
+            except Exception as exc:  # a failing planner must not kill the viewer: show it
+                self.playing = False
+                self.gui["status"].content = f"**Error while playing:** {exc}"
             period = self.model.episode.dt / self.speed if self.playing else 0.05
             stop.wait(max(0.0, period - (time.monotonic() - t0)))

@@ -101,3 +101,36 @@ def test_save_recording_and_load_it_back(server, app, tmp_path):
     assert app.gui["compare"].value == "straight"
     assert app.save_recording(tmp_path / "run.txt") is None
     assert "expected a file name ending in .viser" in app.gui["record_status"].content
+
+
+def test_scrubber_drag_seeks_but_our_own_updates_do_not(app):
+    import viser
+
+    for _ in range(6):
+        app.step()
+    tick = app.gui["tick"]
+    tick.value = 2  # a programmatic update (client None): the callback must ignore it
+    assert app.model.cursor == 6
+    app.play()
+    for cb in tick._impl.update_cb:  # what viser runs when a browser drags the slider
+        cb(viser.GuiEvent(client=None, client_id=7, target=tick))
+    assert app.model.cursor == 2 and not app.playing
+
+
+def test_a_failing_planner_stops_playback_with_a_message(app, monkeypatch):
+    def boom() -> bool:
+        raise RuntimeError("onnxruntime exploded")
+
+    monkeypatch.setattr(app.model, "advance", boom)
+    app.play()
+    stop = threading.Event()
+    t = threading.Thread(target=app.run, args=(stop,))
+    t.start()
+    for _ in range(100):
+        if not app.playing:
+            break
+        stop.wait(0.02)
+    stop.set()
+    t.join(5)
+    assert not app.playing
+    assert "**Error while playing:** onnxruntime exploded" in app.gui["status"].content

@@ -119,3 +119,19 @@ def test_obstacle_count_changes_rebuild_the_batch(server):
 def test_show_before_setup_is_an_error(server):
     with pytest.raises(ValueError, match=r"scene: call setup\(episode\) before show"):
         SceneView(server).show(0)
+
+
+def test_attacked_ticks_show_the_perceived_position(server):
+    model = live_model(CaseSpec(obstacles=3, seed=1, attack_p=0.5, attack_delta=1.0), ["straight"])
+    model.run_to_end()
+    view = SceneView(server)
+    view.setup(model.episode)
+    marker = view.handles["robots"][0]["perceived"]
+    frames = model.episode.tracks[0].frames
+    assert any(f.perceived_pos is None for f in frames)
+    assert any(f.perceived_pos is not None for f in frames)
+    for i, f in enumerate(frames):
+        view.show(i)
+        assert marker.visible == (f.perceived_pos is not None)
+        if f.perceived_pos is not None:
+            np.testing.assert_allclose(marker.position[:2], f.perceived_pos, atol=1e-5)
