@@ -44,9 +44,12 @@ def training_metadata(checkpoint: Path) -> dict[str, Any]:
     payload = torch.load(checkpoint, map_location="cpu", weights_only=True)
     cfg = payload.get("train_config") or payload.get("config") or {}
     out: dict[str, Any] = {"config": cfg, "checkpoint_kind": checkpoint.name}
-    for key in ("scenario", "obstacles", "preset", "seed"):
-        if isinstance(cfg, dict) and key in cfg:
-            out[key] = cfg[key]
+    if isinstance(cfg, dict):
+        for key in ("scenario", "obstacles", "preset", "seed", "backbone", "state"):
+            if key in cfg:
+                out[key] = cfg[key]
+        if "obstacles_low" in cfg and "obstacles_high" in cfg:
+            out["obstacles"] = [cfg["obstacles_low"], cfg["obstacles_high"]]
     summary = checkpoint.parent / "summary.json"
     if summary.is_file():
         s = json.loads(summary.read_text())
