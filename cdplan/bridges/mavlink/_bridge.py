@@ -249,7 +249,8 @@ class MavlinkBridge:
         frame: PlannerFrame | None = None
         plan_t0: float | None = None
         stamps: list[float] = []
-        sent_at_plan_start = 0
+        sent_at_plan_start = sent_at_plan_end = 0
+        plan_end: float | None = None
         commanding = False
         try:
             if self.link is None:
@@ -269,6 +270,8 @@ class MavlinkBridge:
             plan_t0 = time.monotonic()
             sent_at_plan_start = self._sent
             outcome, reason = self._plan_loop(frame, plan_t0, stamps)
+            plan_end = time.monotonic()
+            sent_at_plan_end = self._sent
             self._finish(frame)
         except KeyboardInterrupt:
             outcome, reason = "aborted", "interrupted (Ctrl-C): hovered, then exited"
@@ -279,19 +282,24 @@ class MavlinkBridge:
         except BridgeAbort as exc:
             outcome, reason = "aborted", str(exc)
             self._event(reason)
+        except OSError as exc:  # serial unplugged, socket closed under us...
+            outcome, reason = "aborted", f"link error: {exc}"
+            self._event(reason)
         end = time.monotonic()
+        if plan_end is None:
+            plan_end, sent_at_plan_end = end, self._sent
         pos_w = None
         if frame is not None and self._own.pos_ned is not None:
             pos_w = frame.pos_world(self._own.pos_ned)
         dist = None if pos_w is None else float(np.hypot(*(np.asarray(cfg.goal_world) - pos_w)))
-        if outcome == "reached" and self._min_sep is not None and self._min_sep < 0:
+        if outcome in ("reached", "timeout") and self._min_sep is not None and self._min_sep < 0:
             outcome, reason = (
                 "collision",
-                (f"goal reached but separation fell to {self._min_sep:.2f} m"),
+                f"{reason}, but the separation fell to {self._min_sep:.2f} m",
             )
         mean, std, mx = tick_statistics(stamps)
-        flight_time = 0.0 if plan_t0 is None else end - plan_t0
-        n_plan_sent = self._sent - sent_at_plan_start if plan_t0 is not None else 0
+        flight_time = 0.0 if plan_t0 is None else plan_end - plan_t0
+        n_plan_sent = sent_at_plan_end - sent_at_plan_start if plan_t0 is not None else 0
         csv_path = None
         if cfg.trajectory_csv:
             write_trajectory_csv(self._rows, cfg.trajectory_csv)

@@ -47,7 +47,7 @@ class FlightReport:
     start_world: list[float]
     goal_world: list[float]
     altitude_m: float
-    flight_time_s: float  # from the first planner tick to the end of the flight
+    flight_time_s: float  # first planner tick to the last (goal, timeout or abort)
     total_time_s: float  # connect to end, setup included
     min_separation_m: float | None  # centre distance minus both radii; None = no obstacle seen
     final_distance_to_goal_m: float | None
