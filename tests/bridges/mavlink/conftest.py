@@ -13,17 +13,17 @@ from cdplan.bridges.mavlink import BridgeConfig, MavlinkBridge, MockAutopilot, M
 from cdplan.bridges.mavlink._connection import bound_port, open_link, parse_connection
 from cdplan.bridges.mavlink._planners import load_planner
 
-#: A short crossing (radius 1 m, 1 m up, 5 Hz heartbeats) so each fail-safe flight takes ~5 s.
+#: A short crossing (radius 1 m, 0.6 m up, 5 Hz heartbeats): each fail-safe flight takes ~4 s.
 SHORT_MOCK: dict[str, Any] = {
     "crossing_radius_m": 1.0,
     "obstacles": 0,
-    "obstacle_altitude_m": 1.0,
+    "obstacle_altitude_m": 0.6,
     "heartbeat_hz": 5.0,
 }
 SHORT_BRIDGE: dict[str, Any] = {
     "start_world": (0.0, -1.0),
     "goal_world": (0.0, 1.0),
-    "altitude_m": 1.0,
+    "altitude_m": 0.6,
     "heartbeat_timeout_s": 1.5,
     "connect_timeout_s": 5.0,
     "setup_timeout_s": 5.0,

@@ -48,26 +48,20 @@ def test_stale_own_position_hovers_then_flight_goes_on(flight):
     assert len(window) >= 1 and np.all(window[:, 2:5] == 0.0)  # hover = zero velocity
 
 
-def test_planner_exception_hovers(flight):
-    planner = FlakyPlanner(raise_on={3, 4, 5})
-    f = flight(planner=planner)
+def test_planner_exception_nan_and_over_limit_commands(flight):
+    # calls 3-5 raise (-> hover); 2 and 7 return NaN, 8-10 return 94 m/s (-> clamped)
+    planner = FlakyPlanner(raise_on={3, 4, 5}, nan_on={2, 7}, fast_on={8, 9, 10})
+    f = flight(planner=planner, bridge_kw={"max_speed": 1.0, "max_vertical_speed": 0.5})
     r = f.report
     assert r.outcome == "reached", r.to_text()
     assert r.planner_errors == 3 and r.hover_ticks == 3
     assert any("planner raised RuntimeError: planner failure at call 3" in e for e in r.events)
-
-
-def test_nan_and_over_limit_commands_never_leave_the_bridge(flight):
-    planner = FlakyPlanner(nan_on={2, 6}, fast_on={3, 4, 7})
-    f = flight(planner=planner, bridge_kw={"max_speed": 0.9, "max_vertical_speed": 0.5})
-    r = f.report
-    assert r.outcome == "reached", r.to_text()
     sp = f.setpoints()
     assert len(sp) > 10 and np.all(np.isfinite(sp[:, 2:5]))
     speed = np.linalg.norm(sp[:, 2:5], axis=1)
-    assert speed.max() <= 0.9 + 1e-6  # float32 on the wire
+    assert speed.max() <= 1.0 + 1e-6  # float32 on the wire
     assert np.all(np.abs(sp[:, 4]) <= 0.5 + 1e-6)
-    assert r.clamped_setpoints >= 5
+    assert r.clamped_setpoints == 5  # two NaN, three too fast
 
 
 def test_heartbeat_loss_stops_commanding_and_aborts(flight):
