@@ -78,9 +78,25 @@ def test_mock_flight_cli_orca(flavor, tmp_path):
 def test_mock_flight_bundled_planner(flavor, tmp_path):
     """The issue's demo: the bundled planner from (0,-4) to (0,4) at 2 m through 5 obstacles."""
     report = tmp_path / "report.json"
-    p = cdplan("mavlink", "--mock", flavor, "--json", str(report), *FAST_MOCK)
+    traj = tmp_path / "flight.csv"
+    # px4 flies the default (bundled); ardupilot names the same file as an .onnx path
+    planner = [] if flavor == "px4" else ["--planner", str(MODEL)]
+    p = cdplan(
+        "mavlink",
+        "--mock",
+        flavor,
+        *planner,
+        "--json",
+        str(report),
+        "--trajectory",
+        str(traj),
+        *FAST_MOCK,
+    )
     r = json.loads(report.read_text())
-    assert r["planner"] == "bundled" and r["obstacles_seen"] == 5
+    assert r["planner"] == ("bundled" if flavor == "px4" else MODEL.name)
+    assert r["obstacles_seen"] == 5 and r["planner_errors"] == 0
+    assert r["setpoint_rate_hz"] == pytest.approx(4.0, rel=0.15)
+    assert traj.read_text().startswith("t_s,body,id,x_m,y_m")
     assert r["start_world"] == [0.0, -4.0] and r["goal_world"] == [0.0, 4.0]
     assert p.returncode == 0 and r["outcome"] == "reached", p.stdout + p.stderr
 
