@@ -144,7 +144,7 @@ def test_onnx_planner_file_flies_through_the_runtime(flight, tmp_path):
     ``cdplan.runtime.Planner``; whatever it decides, every tick is a valid planner call.
     Stands in for the bundled model until it is built (its flights then cover this path)."""
     if BUNDLED.is_file():
-        pytest.skip("the bundled-planner flights (test_flights.py) cover the .onnx path")
+        pytest.skip("the bundled-planner flights (test_mavlink_flights.py) cover the .onnx path")
     torch = pytest.importorskip("torch")
     from cdplan.train import DecisionModule
     from exporters import export_onnx
