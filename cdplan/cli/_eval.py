@@ -199,39 +199,31 @@ def run(args: argparse.Namespace) -> int:
             min_width=60,
         )
         t.add_column("metric")
-        multi = len(m["sets"]) > 1
-        for set_label in m["sets"] if multi else []:
-            t.add_column(f"set {set_label}", justify="right")
-        t.add_column("all" if multi else "value", justify="right")
-        t.add_column("95% CI (bootstrap)", justify="right")
-        t.add_row(
-            "cases",
-            *([str(s["cases"]) for s in m["sets"].values()] if multi else []),
-            str(m["cases"]),
-            "",
-        )
+        t.add_column("value", justify="right")
+        t.add_column("95% CI (bootstrap over cases)", justify="right")
+        t.add_row("cases", str(m["cases"]), "")
         for name, key, spec in METRIC_ROWS:
-            per_set = [_fmt(s[key], spec) for s in m["sets"].values()] if multi else []
-            t.add_row(name, *per_set, _fmt(m[key], spec), _ci(m["ci95"].get(key), spec))
-        t.add_row("decisions", *([""] * len(m["sets"]) if multi else []), str(m["decisions"]), "")
-        t.add_row(
-            "compute (s)", *([""] * len(m["sets"]) if multi else []), f"{m['compute_s']:.1f}", ""
-        )
+            t.add_row(name, _fmt(m[key], spec), _ci(m["ci95"].get(key), spec))
+        t.add_row("decisions", str(m["decisions"]), "")
+        t.add_row("compute (s)", f"{m['compute_s']:.1f}", "")
         console.print(t)
-        b = Table(title=f"{label}: by obstacle count", min_width=60)
-        for col in ("obstacles", "cases", "success", "collision", "timeout", "nav time", "reward"):
-            b.add_column(col, justify="right")
-        for n, g in m["by_obstacles"].items():
-            b.add_row(
-                n,
-                str(g["cases"]),
-                _fmt(g["success_rate"]),
-                _fmt(g["collision_rate"]),
-                _fmt(g["timeout_rate"]),
-                _fmt(g["nav_time"]),
-                _fmt(g["reward"], ".4f"),
-            )
-        console.print(b)
+        groups = [("set", m["sets"])] if len(m["sets"]) > 1 else []
+        groups.append(("obstacles", m["by_obstacles"]))
+        for title, rows in groups:
+            b = Table(title=f"{label}: by {'test set' if title == 'set' else 'obstacle count'}")
+            for col in (title, "cases", "success", "collision", "timeout", "nav time", "reward"):
+                b.add_column(col, justify="right")
+            for n, g in rows.items():
+                b.add_row(
+                    n,
+                    str(g["cases"]),
+                    _fmt(g["success_rate"]),
+                    _fmt(g["collision_rate"]),
+                    _fmt(g["timeout_rate"]),
+                    _fmt(g["nav_time"]),
+                    _fmt(g["reward"], ".4f"),
+                )
+            console.print(b)
     console.print(f"wall time {results['wall_time_s']:.1f} s ({results['settings']['jobs']} jobs)")
     if args.json is not None:
         write_json_atomic(args.json, results)
