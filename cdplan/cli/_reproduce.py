@@ -114,7 +114,6 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--bootstrap: expected >= 1, got {args.bootstrap}")
 
     from rich.console import Console
-    from rich.markdown import Markdown
 
     from cdplan.eval.reproduce import run_protocol
 
@@ -137,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         log=lambda msg: console.print(f"[bold]reproduce:[/bold] {msg}"),
     )
-    console.print(Markdown((out / f"{args.protocol}.md").read_text()))
+    # The report as markdown text: its tables are wider than a terminal renders well.
+    print((out / f"{args.protocol}.md").read_text())
     console.print(f"wrote {out}/ ({result['wall_time_s']['total']:.0f} s)")
     return 0
