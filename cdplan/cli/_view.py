@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 DESCRIPTION = """\
 Watch planners drive the robot through a simulator case in a browser (viser). Serves on
@@ -64,9 +65,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="disturbance radius in metres: uniform in [p - delta, p + delta] per axis",
     )
     p.add_argument(
-        "--speed", type=float, default=1.0, help="playback speed, 1 = simulated real time"
+        "--speed", type=float, default=1.0, help="playback speed 0.25..8, 1 = simulated real time"
     )
     p.add_argument("--paused", action="store_true", help="open paused instead of playing")
+    p.add_argument(
+        "--tick",
+        type=int,
+        default=0,
+        help="open at this tick (simulated up to it; implies --paused), default 0",
+    )
     mode = p.add_mutually_exclusive_group()
     mode.add_argument(
         "--record", metavar="OUT.viser", help="write the episode as a recording and exit"
@@ -115,6 +122,8 @@ def _serve_until(args: argparse.Namespace, loop=None) -> None:
 def run(args: argparse.Namespace) -> int:
     if not 0 < args.port < 65536:
         raise ValueError(f"--port: expected 1..65535, got {args.port}")
+    if args.tick < 0:
+        raise ValueError(f"--tick: expected >= 0, got {args.tick}")
     if args.duration is not None and args.duration < 0:
         raise ValueError(f"--duration: expected >= 0 s, got {args.duration}")
 
@@ -141,20 +150,19 @@ def run(args: argparse.Namespace) -> int:
         attack_delta=args.attack_delta,
     )
     if args.record:
-        from rich.progress import Progress
+        from rich.console import Console
 
-        model = live_model(spec, _planners(args))
-        with Progress(transient=True) as bar:
-            task = bar.add_task("simulating", total=None)
+        with Console(stderr=True).status("simulating and recording"):
+            model = live_model(spec, _planners(args))
             model.run_to_end()
-            bar.update(task, description="recording")
             rec, log = record_viser(model.episode, args.record)
         ep = model.episode
         for t in ep.tracks:
             m = t.metrics(gamma=ep.gamma, dt=ep.dt)
+            dmin = "-" if math.isinf(m.min_distance_m) else f"{m.min_distance_m:.2f} m"
             print(
-                f"{t.name}: {m.outcome} after {m.time_s:.2f} s, min distance "
-                f"{m.min_distance_m:.2f} m, discounted reward {m.discounted_reward:+.3f}"
+                f"{t.name}: {m.outcome} after {m.time_s:.2f} s, min distance {dmin}, "
+                f"discounted reward {m.discounted_reward:+.3f}"
             )
         print(f"cdplan view: wrote {rec} and {log}")
         return 0
@@ -162,11 +170,15 @@ def run(args: argparse.Namespace) -> int:
     import viser
 
     from ..viz import ViewerModel
-    from ..viz._app import ViewerApp
+    from ..viz._app import SPEEDS, ViewerApp
 
-    model = None
+    if not SPEEDS[0] <= args.speed <= SPEEDS[1]:
+        raise ValueError(f"--speed: expected {SPEEDS[0]}..{SPEEDS[1]}, got {args.speed}")
+    # Build the episode first: a bad case or planner fails before anything is served.
     if args.load:
         model = ViewerModel(load_episode(args.load))
+    else:
+        model = live_model(spec, _planners(args))
     server = viser.ViserServer(host=args.host, port=args.port, verbose=False)
     try:
         app = ViewerApp(
@@ -176,8 +188,12 @@ def run(args: argparse.Namespace) -> int:
             model=model,
             speed=args.speed,
         )
+        for _ in range(args.tick):  # replays a loaded episode, simulates a live one
+            if not app.model.advance():
+                break
+        app.refresh()
         print(f"cdplan view: open http://{args.host}:{server.get_port()}", flush=True)
-        if not args.paused:
+        if not (args.paused or args.tick):
             app.play()
         _serve_until(args, app.run)
     finally:

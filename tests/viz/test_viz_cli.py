@@ -98,3 +98,7 @@ def test_bad_input_exits_2_with_a_message(tmp_path, capsys):
     assert "planner: expected one of" in capsys.readouterr().err
     assert main(["view", "--port", "0"]) == 2
     assert "--port: expected 1..65535, got 0" in capsys.readouterr().err
+    assert main(["view", "--speed", "20"]) == 2
+    assert "--speed: expected 0.25..8.0, got 20.0" in capsys.readouterr().err
+    assert main(["view", "--obstacles", "30"]) == 2  # fails before anything is served
+    assert "cannot place 30 obstacles in circle-crossing" in capsys.readouterr().err
