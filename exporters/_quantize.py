@@ -1,8 +1,9 @@
 """int8 dynamic quantization of a planner graph (``onnxruntime.quantization.quantize_dynamic``).
 
-Weights of MatMul / LSTM nodes become int8 (per output channel, which kept more actions equal
-to the float graph than per-tensor scales in our measurements), activations are quantized on the
-fly. The result
+The value head's MatMul weights become int8 (per output channel), activations are quantized on
+the fly; the LSTM stays float: quantizing it too kept only ~46% of the float graph's actions on
+a trained LSTM-RL checkpoint (MatMul only: ~65%), and neither was faster on this CPU
+(docs/models.md has the measured numbers). The result
 uses onnxruntime's ``com.microsoft`` quantized ops, so it runs in onnxruntime (C++ too) but not
 in other ONNX runtimes; its spec says ``"quantization": "int8-dynamic"``.
 """
@@ -40,7 +41,13 @@ def quantize_int8(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> M
         # logging for the caller's process; silence it for the duration of the call.
         logging.disable(logging.WARNING)
         try:
-            quantize_dynamic(str(src), str(out), weight_type=QuantType.QInt8, per_channel=True)
+            quantize_dynamic(
+                str(src),
+                str(out),
+                weight_type=QuantType.QInt8,
+                per_channel=True,
+                op_types_to_quantize=["MatMul"],
+            )
         finally:
             logging.disable(logging.NOTSET)
         qmodel = onnx.load(str(out))
