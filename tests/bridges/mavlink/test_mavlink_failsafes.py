@@ -86,11 +86,15 @@ def test_heartbeat_loss_stops_commanding_and_aborts(flight):
 
 def test_other_system_ids_are_ignored(flight):
     # the rogue spoofs a vehicle sitting on ours: taken as an obstacle it would be a collision
-    f = flight(mock_kw={"rogue_sysid": 42})
+    # obstacle vehicles 2..4 are not configured here (--obstacle-sysids 50): ignored as well
+    f = flight(mock_kw={"rogue_sysid": 42, "obstacles": 3}, bridge_kw={"obstacle_sysids": (50,)})
     r = f.report
     assert r.outcome == "reached", r.to_text()
-    assert f.bridge.ignored_messages.get(42, 0) > 5
+    ignored = f.bridge.ignored_messages
+    assert ignored.get(42, 0) > 5 and all(ignored.get(i, 0) > 5 for i in (2, 3, 4))
     assert r.obstacles_seen == 0 and r.min_separation_m is None
+    # one encoder per simulated system: no sequence gaps on a loss-free link
+    assert f.bridge.link.mav_loss == 0 and f.bridge.link.mav_count > 100
     assert f.mock.vehicle.mode_name() == "OFFBOARD"  # its land commands went nowhere
     assert any("unconfigured system ids" in e for e in r.events)
 
