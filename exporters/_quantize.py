@@ -3,9 +3,9 @@
 The value head's MatMul weights become int8 (per output channel), activations are quantized on
 the fly; the LSTM stays float: quantizing it too kept only ~46% of the float graph's actions on
 a trained LSTM-RL checkpoint (MatMul only: ~65%), and neither was faster on this CPU
-(docs/models.md has the measured numbers). The result
-uses onnxruntime's ``com.microsoft`` quantized ops, so it runs in onnxruntime (C++ too) but not
-in other ONNX runtimes; its spec says ``"quantization": "int8-dynamic"``.
+(docs/models.md has the measured numbers). The result uses onnxruntime's ``com.microsoft``
+quantized ops, so it runs in onnxruntime (C++ too) but not in other ONNX runtimes; its spec
+says ``"quantization": "int8-dynamic"``.
 """
 
 from __future__ import annotations
