@@ -48,6 +48,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "noncausal / causal are matched with the paper's columns",
     )
     p.add_argument(
+        "--baselines",
+        nargs="+",
+        default=[],
+        choices=["orca", "straight"],
+        help="also run these baseline robot policies, as extra columns (e.g. orca, the "
+        "imitation teacher)",
+    )
+    p.add_argument(
         "--seeds",
         default="0,1,2",
         help="training seeds of the runs to use (default 0,1,2); several seeds give mean and "
@@ -122,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
     result = run_protocol(
         args.protocol,
         models=args.models,
+        baselines=args.baselines,
         seeds=seeds,
         train_missing=args.train_missing,
         runs_dir=args.runs,

@@ -57,6 +57,8 @@ def _header(result: dict[str, Any]) -> list[str]:
         who = f"training runs of family `{src['family']}`, training seeds {src['training_seeds']}"
     else:
         who = f"models {', '.join(f'`{m}`' for m in src['models'])}"
+    if src.get("baselines"):
+        who += f", plus baselines {', '.join(src['baselines'])}"
     methods = " / ".join(result["models"])
     wall = result["wall_time_s"]
     lines = [

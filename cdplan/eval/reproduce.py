@@ -137,6 +137,7 @@ def run_protocol(
     name: str,
     *,
     models: Sequence[str] | None = None,
+    baselines: Sequence[str] = (),
     seeds: Sequence[int] = (0, 1, 2),
     train_missing: bool = False,
     runs_dir: str | Path = "runs",
@@ -152,7 +153,8 @@ def run_protocol(
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Run protocol ``name`` and write its outputs into ``out`` (default ``results/NAME``);
-    returns the JSON-ready result. ``cache_dir`` None = ``RUNS/eval-cache``; ``""`` = none."""
+    returns the JSON-ready result. ``baselines``: extra columns (``orca``, ``straight``) beside
+    the planners. ``cache_dir`` None = ``RUNS/eval-cache``; ``""`` = none."""
     from cdplan._version import __version__
 
     protocol = get_protocol(name)
@@ -179,6 +181,14 @@ def run_protocol(
             "family": protocol.family,
             "training_seeds": seeds,
         }
+    if baselines:
+        from .models import BASELINES
+
+        bad = [b for b in baselines if b not in BASELINES]
+        if bad:
+            raise ValueError(f"baselines: expected names from {list(BASELINES)}, got {bad}")
+        groups += groups_from_models(list(baselines))
+        source["baselines"] = list(baselines)
     prep_s = time.perf_counter() - t0
     jobs = default_jobs() if jobs is None else int(jobs)
     if cache_dir is None:

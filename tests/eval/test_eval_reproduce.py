@@ -43,6 +43,7 @@ def test_table5_unseen_row_is_the_mean_of_two_sets(tmp_path):
     res = run_protocol(
         "table5",
         models=["orca"],
+        baselines=["straight"],
         cases=3,
         out=tmp_path,
         jobs=1,
@@ -52,6 +53,7 @@ def test_table5_unseen_row_is_the_mean_of_two_sets(tmp_path):
         log=lambda m: None,
     )
     r = res["results"]["orca"]
+    assert list(res["results"]) == ["orca", "straight"]
     assert res["rows"] == ["5", "1-4", "6-13", "unseen"]
     assert r["unseen"]["mean_of"] == ["1-4", "6-13"]
     want = (r["1-4"]["mean"]["success_rate"] + r["6-13"]["mean"]["success_rate"]) / 2
