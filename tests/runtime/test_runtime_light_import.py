@@ -92,7 +92,7 @@ def test_embedding_example_runs_without_torch():
     if not bundled_model_path("cd-lstm-rl").is_file():
         pytest.skip("bundled model cd-lstm-rl.onnx not exported yet")
     example = Path(__file__).resolve().parents[2] / "examples" / "01_embed_planner.py"
-    code = SCRIPT.split("import numpy as np")[0] + (
+    code = SCRIPT.format(blocked=BLOCKED, model=None).split("import numpy as np")[0] + (
         f"import runpy, sys; sys.argv = [{str(example)!r}]\n"
         f"try:\n    runpy.run_path({str(example)!r}, run_name='__main__')\n"
         "except SystemExit as e:\n    assert e.code == 0, e.code\n"
