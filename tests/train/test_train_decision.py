@@ -166,3 +166,14 @@ def test_onnx_export_runs_at_n_0_1_10(tmp_path):
         np.testing.assert_allclose(out[0], q.numpy(), atol=1e-5)
         np.testing.assert_array_equal(out[1], action.numpy())
         np.testing.assert_allclose(out[2], vel.numpy(), atol=1e-6)
+        # masked junk rows appended to both obstacle inputs change nothing in the graph either
+        feed = {k: v.numpy() for k, v in zip(m.input_names, flat, strict=True)}
+        for o_key, m_key in (
+            ("obstacles", "obstacle_mask"),
+            ("obstacles_lag1", "obstacle_mask_lag1"),
+        ):
+            junk = np.random.default_rng(n).normal(size=(3, 2, 5)).astype(np.float32) * 5
+            feed[o_key] = np.concatenate([feed[o_key], junk], axis=1)
+            feed[m_key] = np.concatenate([feed[m_key], np.zeros((3, 2), np.float32)], axis=1)
+        padded = sess.run(None, feed)
+        np.testing.assert_allclose(padded[0], out[0], atol=1e-6)
