@@ -17,7 +17,8 @@ obstacle batch, obstacle labels, robots, trails, arrows). Reported as medians (m
   per-handle baseline), for the ratio.
 
 Also the full app tick (``ViewerApp.step``: simulate one tick of both planners + redraw +
-scrubber/metrics) at ``--obstacles``. The aim is <= 5 ms per tick for 20 obstacles.
+scrubber/metrics) at ``--obstacles``, with ORCA + straight and, when installed, with the two
+bundled ONNX planners (``cd-lstm-rl`` + ``lstm-rl``). The aim is <= 5 ms per tick for 20 obstacles.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ import websockets
 
 from cdplan.viz import CaseSpec, SceneView, live_model
 from cdplan.viz._app import ViewerApp
+from cdplan.viz._live import bundled_planners
 from cdplan.viz._recording import free_port
 
 
@@ -125,6 +127,20 @@ class DrainingClient:
         self._thread.join(5)
 
 
+def time_app(app: ViewerApp, planners: list[str], reps: int) -> list[float]:
+    """``ViewerApp.step`` over whole episodes: simulate all planners one tick, redraw, GUI."""
+    ticks = []
+    for _ in range(reps):
+        app.new_episode(app.spec, planners)
+        while True:
+            t0 = time.perf_counter()
+            moved = app.step()
+            ticks.append(time.perf_counter() - t0)
+            if not moved:
+                break
+    return ticks
+
+
 def ms(xs: list[float]) -> float:
     return float(np.median(xs) * 1e3)
 
@@ -176,16 +192,10 @@ def main() -> None:
             spec=CaseSpec(scenario=args.scenario, obstacles=args.obstacles, seed=0),
             planners=["orca", "straight"],
         )
-        ticks = []
-        for _ in range(args.reps):
-            app.new_episode(app.spec, app.planners)
-            while True:
-                t0 = time.perf_counter()
-                moved = app.step()
-                ticks.append(time.perf_counter() - t0)
-                if not moved:
-                    break
-        res["app_tick_ms"] = ms(ticks)
+        res["app_tick_ms"] = ms(time_app(app, app.planners, args.reps))
+        bundled = bundled_planners()
+        if len(bundled) == 2:  # both bundled planners installed: the paper's comparison
+            res["app_tick_bundled_ms"] = ms(time_app(app, bundled, args.reps))
     finally:
         with contextlib.redirect_stdout(io.StringIO()):
             server.stop()
@@ -206,6 +216,8 @@ def main() -> None:
         ("obstacles only: per-handle baseline", "per_handle_baseline_ms"),
         ("ViewerApp.step (simulate + redraw + GUI)", "app_tick_ms"),
     ]
+    if "app_tick_bundled_ms" in res:
+        rows.append(("  with cd-lstm-rl + lstm-rl (ONNX)", "app_tick_bundled_ms"))
     for label, key in rows:
         print(f"  {label:<44s} {res[key]:7.3f} ms")
     print(f"  obstacles, per-handle / batched: {res['ratio_per_handle_over_batched']:.1f}x")
