@@ -252,6 +252,7 @@ def main(argv: list[str] | None = None) -> int:
             "module": module_src,
             "latency": rows,
             "step_batch": batch_rows,
+            "lstm_floor": floor_rows,
         }
         atomic_write_bytes(args.json, (json.dumps(result, indent=2) + "\n").encode())
     tmp.cleanup()
