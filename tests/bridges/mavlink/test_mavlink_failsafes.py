@@ -87,7 +87,12 @@ def test_heartbeat_loss_stops_commanding_and_aborts(flight):
 def test_other_system_ids_are_ignored(flight):
     # the rogue spoofs a vehicle sitting on ours: taken as an obstacle it would be a collision
     # obstacle vehicles 2..4 are not configured here (--obstacle-sysids 50): ignored as well
-    f = flight(mock_kw={"rogue_sysid": 42, "obstacles": 3}, bridge_kw={"obstacle_sysids": (50,)})
+    # (flown by the ORCA baseline, --planner orca)
+    f = flight(
+        mock_kw={"rogue_sysid": 42, "obstacles": 3},
+        bridge_kw={"obstacle_sysids": (50,)},
+        planner=load_planner("orca")[0],
+    )
     r = f.report
     assert r.outcome == "reached", r.to_text()
     ignored = f.bridge.ignored_messages

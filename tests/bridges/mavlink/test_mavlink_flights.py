@@ -27,8 +27,8 @@ def cdplan(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize("flavor", ["px4", "ardupilot"])
 def test_mock_flight_cli_orca(flavor, tmp_path):
-    if flavor == "ardupilot" and MODEL.is_file():
-        pytest.skip("covered by the bundled-planner ArduPilot flight (keeps the suite short)")
+    if MODEL.is_file():
+        pytest.skip("the bundled-planner CLI flights cover this path (keeps the suite short)")
     # the ORCA baseline through the same path the bundled planner takes; obstacles visible
     # to the vehicle so the baseline's outcome does not hinge on the seed
     report = tmp_path / "report.json"
