@@ -65,7 +65,7 @@ def _save(fig: Any, path: Path) -> Path:
     import io
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
     return write_bytes_atomic(path, buf.getvalue())
 
 
