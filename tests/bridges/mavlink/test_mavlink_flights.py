@@ -92,10 +92,12 @@ def test_mock_flight_bundled_planner(flavor, tmp_path):
         str(traj),
         *FAST_MOCK,
     )
+    assert report.is_file(), p.stdout + p.stderr
     r = json.loads(report.read_text())
-    assert r["planner"] == ("bundled" if flavor == "px4" else MODEL.name)
-    assert r["obstacles_seen"] == 5 and r["planner_errors"] == 0
-    assert r["setpoint_rate_hz"] == pytest.approx(4.0, rel=0.15)
+    why = p.stdout + p.stderr
+    assert r["planner"] == ("bundled" if flavor == "px4" else MODEL.name), why
+    assert r["obstacles_seen"] == 5 and r["planner_errors"] == 0, why
+    assert r["setpoint_rate_hz"] == pytest.approx(4.0, rel=0.15), why
     assert traj.read_text().startswith("t_s,body,id,x_m,y_m")
     assert r["start_world"] == [0.0, -4.0] and r["goal_world"] == [0.0, 4.0]
     assert p.returncode == 0 and r["outcome"] == "reached", p.stdout + p.stderr
