@@ -66,7 +66,14 @@ def _header(result: dict[str, Any]) -> list[str]:
         "",
         f"Methods (cell order): **{methods}**, from {who}. Test seed {s['test_seed']} (split "
         f"'test'). cdplan {s['cdplan']}, {s['jobs']} worker processes; wall time "
-        f"{wall['total']:.0f} s (evaluation {wall['evaluate']:.0f} s).",
+        f"{wall['total']:.0f} s (evaluation {wall['evaluate']:.0f} s)"
+        + (
+            "; episodes computed in this run, s of CPU per method: "
+            + ", ".join(f"{k} {v:.0f}" for k, v in result["compute_s"].items())
+            + " (0 = all reused from the episode cache)."
+            if "compute_s" in result
+            else "."
+        ),
         "",
     ]
     return lines
@@ -135,6 +142,28 @@ def _intervals(result: dict[str, Any]) -> list[str]:
                 )
                 + " |"
             )
+    return lines
+
+
+def _paired(result: dict[str, Any]) -> list[str]:
+    paired = result.get("paired")
+    if not paired:
+        return []
+    name = result["protocol"]
+    lines = [
+        "",
+        "Causal minus non-causal on the same cases (paired bootstrap 95% interval over cases):",
+        "",
+        f"| {_ROW_TITLE.get(name, 'set')} | training seed | Δ success | Δ collision | Δ timeout |",
+        "|---|---|---|---|---|",
+    ]
+    for row, seeds in paired.items():
+        for seed, d in seeds.items():
+            cells = [
+                f"{d[o]['difference']:+.3f} {_ci(d[o]['ci95'], '+.3f')}"
+                for o in ("success", "collision", "timeout")
+            ]
+            lines.append(f"| {_label(name, row)} | {seed} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -212,5 +241,6 @@ def render_markdown(result: dict[str, Any]) -> str:
         if name == "table2":
             lines += [*_table2(result), "", "Per-set values (Table 1's sets):", ""]
         lines += _comparison(result)
+        lines += _paired(result)
         lines += ["", "Means with 95% intervals:", "", *_intervals(result)]
     return "\n".join(lines) + "\n"

@@ -27,7 +27,7 @@ from .io import write_csv_atomic, write_json_atomic, write_text_atomic
 from .models import NONCAUSAL_STATES, ModelRef, resolve_models
 from .protocols import Protocol, get_protocol
 from .runner import EpisodeCache, default_jobs, run_jobs
-from .stats import METRICS, N_RESAMPLES, levene_ttest, seed_interval
+from .stats import METRICS, N_RESAMPLES, levene_ttest, paired_difference, seed_interval
 from .summary import summarize_records
 from .testsets import TestSet
 
@@ -277,6 +277,7 @@ def run_protocol(
                 per_set[row] = {**agg, "per_seed": rows, "mean_of": members}
             results[g.label] = per_set
         result["results"] = results
+        result["paired"] = paired_outcomes(groups, sets, where, records, n_resamples)
         result["rows"] = labels + [r for r, m in derived.items() if m]
         if protocol.name == "table2":
             result["stats"] = table2_stats(groups, results, labels)
@@ -316,4 +317,37 @@ def table2_stats(
             out[metric] = None
             continue
         out[metric] = levene_ttest(a, b)
+    return out
+
+
+def paired_outcomes(
+    groups: Sequence[Group],
+    sets: Sequence[TestSet],
+    where: dict[str, tuple[str, int]],
+    records: dict[tuple[str, str], list[dict[str, Any]]],
+    n_resamples: int,
+) -> dict[str, Any] | None:
+    """Causal minus non-causal outcome rates on the same cases, per set and training seed
+    (seeds matched by number), with paired bootstrap intervals; None without both roles."""
+    by_role = {g.role: g for g in groups if g.role}
+    if "noncausal" not in by_role or "causal" not in by_role:
+        return None
+    nc = dict(by_role["noncausal"].members)
+    out: dict[str, Any] = {}
+    for seed, ref_c in by_role["causal"].members:
+        ref_nc = nc.get(seed)
+        if ref_nc is None:
+            continue
+        for s in sets:
+            run_label, size = where[s.label]
+            a = records[(ref_nc.label, run_label)][:size]
+            b = records[(ref_c.label, run_label)][:size]
+            out.setdefault(s.label, {})[str(seed)] = {
+                o: paired_difference(
+                    [r["outcome"] == o for r in a],
+                    [r["outcome"] == o for r in b],
+                    n_resamples=n_resamples,
+                )
+                for o in ("success", "collision", "timeout")
+            }
     return out

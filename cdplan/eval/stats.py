@@ -140,6 +140,29 @@ def metric_cis(
     }
 
 
+def paired_difference(
+    a: Sequence[float],
+    b: Sequence[float],
+    *,
+    confidence: float = CONFIDENCE,
+    n_resamples: int = N_RESAMPLES,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Mean of ``b - a`` over paired cases (the same test cases run by two planners) and its
+    percentile bootstrap interval over cases; e.g. per-case success indicators give the
+    difference in success rate with the case-to-case variation removed."""
+    x = np.asarray(a, dtype=np.float64)
+    y = np.asarray(b, dtype=np.float64)
+    if x.shape != y.shape or x.ndim != 1 or x.size == 0:
+        raise ValueError(
+            f"samples: expected two non-empty 1-d samples of equal length, got shapes "
+            f"{x.shape} and {y.shape}"
+        )
+    d = y - x
+    ci = bootstrap_ci(d, _mean, confidence=confidence, n_resamples=n_resamples, seed=seed)
+    return {"difference": float(np.mean(d)), "ci95": None if ci is None else list(ci), "n": d.size}
+
+
 def seed_interval(values: Sequence[float | None], *, confidence: float = CONFIDENCE) -> Interval:
     """t-interval of the mean of per-seed values: ``mean +- t_{k-1} * s / sqrt(k)``.
 

@@ -31,6 +31,7 @@ def test_table2_writes_json_markdown_episodes(tmp_path, planner_files):
     assert json.loads((out / "table2.json").read_text())["protocol"] == "table2"
     assert [g for g in res["results"]] == ["nc", "c"]
     assert res["rows"] == ["2", "3"]
+    assert set(res["paired"]["3"]["None"]) == {"success", "collision", "timeout"}
     assert set(res["stats"]) >= {"success_rate", "failure_rate", "nav_time", "reward"}
     md = (out / "table2.md").read_text()
     assert "Levene p paper" in md and "0.892/0.953" in md

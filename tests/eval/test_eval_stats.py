@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from cdplan.eval.stats import bootstrap_ci, levene_ttest, metric_cis, seed_interval
+from cdplan.eval.stats import (
+    bootstrap_ci,
+    levene_ttest,
+    metric_cis,
+    paired_difference,
+    seed_interval,
+)
 
 
 def _mean(x, axis=-1):
@@ -83,3 +89,14 @@ def test_levene_ttest_picks_student_or_welch():
     assert r2["p"] == r2["welch_p"]
     with pytest.raises(ValueError, match="samples: expected two 1-d samples"):
         levene_ttest([1.0], [1.0, 2.0])
+
+
+def test_paired_difference():
+    a = [1, 0, 1, 1, 0, 1, 0, 1] * 5
+    b = [1, 1, 1, 1, 0, 1, 1, 1] * 5
+    r = paired_difference(a, b, n_resamples=500)
+    assert r["difference"] == pytest.approx(0.25) and r["n"] == 40
+    assert 0.0 < r["ci95"][0] < 0.25 < r["ci95"][1]
+    assert paired_difference([1, 0], [1, 0])["ci95"] == [0.0, 0.0]
+    with pytest.raises(ValueError, match="equal length"):
+        paired_difference([1, 0], [1])
