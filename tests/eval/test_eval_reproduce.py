@@ -110,3 +110,26 @@ def test_fig5_plot(tmp_path):
     }
     path = plot_fig5(result, tmp_path / "f.png")
     assert path.read_bytes()[:8] == PNG
+
+
+def test_several_training_seeds_give_the_t_interval(tmp_path, runs_dir):
+    res = run_protocol(
+        "table1",
+        seeds=[0, 1],
+        runs_dir=runs_dir,
+        sizes=[2],
+        out=tmp_path,
+        jobs=1,
+        cache_dir=tmp_path / "cache",
+        n_resamples=50,
+        progress=False,
+        log=lambda m: None,
+    )
+    assert list(res["results"]) == ["noncausal", "causal"]
+    cell = res["results"]["causal"]["2"]
+    assert cell["seeds"] == [0, 1]
+    assert cell["ci_kind"] == "t-interval over training seeds"
+    assert [p["seed"] for p in cell["per_seed"]] == [0, 1]
+    assert set(res["paired"]["2"]) == {"0", "1"}
+    assert res["settings"]["source"]["training_seeds"] == [0, 1]
+    assert "seeds (t)" in (tmp_path / "table1.md").read_text()
