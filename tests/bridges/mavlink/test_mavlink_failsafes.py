@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -12,7 +10,6 @@ from cdplan.bridges.mavlink._planners import load_planner
 
 pytestmark = pytest.mark.slow
 
-BUNDLED = Path(__file__).resolve().parents[3] / "cdplan" / "models" / "cd-lstm-rl.onnx"
 
 KEY = bytes(range(32))
 
@@ -146,24 +143,3 @@ def test_time_limit_gives_timeout(flight):
     f = flight(bridge_kw={"time_limit_s": 0.6, "trajectory_csv": None})
     assert f.report.outcome == "timeout" and f.report.exit_code == 1
     assert "goal not reached within 0.6 s" in f.report.reason
-
-
-def test_onnx_planner_file_flies_through_the_runtime(flight, tmp_path):
-    """``--planner PATH.onnx``: an (untrained) exported causal planner drives the bridge via
-    ``cdplan.runtime.Planner``; whatever it decides, every tick is a valid planner call.
-    Stands in for the bundled model until it is built (its flights then cover this path)."""
-    if BUNDLED.is_file():
-        pytest.skip("the bundled-planner flights (test_mavlink_flights.py) cover the .onnx path")
-    torch = pytest.importorskip("torch")
-    from cdplan.train import DecisionModule
-    from exporters import export_onnx
-
-    torch.manual_seed(0)
-    path = tmp_path / "untrained.onnx"
-    export_onnx(DecisionModule(backbone="lstm-rl", state="causal"), path)
-    planner, label = load_planner(str(path))
-    assert label == "untrained.onnx"
-    f = flight(planner=planner, mock_kw={"obstacles": 2}, bridge_kw={"time_limit_s": 1.5})
-    r = f.report
-    assert r.outcome in ("reached", "timeout", "collision"), r.to_text()
-    assert r.planner_errors == 0 and r.ticks >= 4 and r.obstacles_seen == 2

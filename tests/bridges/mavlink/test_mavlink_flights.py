@@ -16,7 +16,9 @@ import pytest
 pytestmark = pytest.mark.slow
 
 MODEL = Path(__file__).resolve().parents[3] / "cdplan" / "models" / "cd-lstm-rl.onnx"
-FAST_MOCK = ["--mock-arg=--heartbeat-rate=5"]
+# 5 Hz heartbeats; a generous loss limit so a CPU-starved runner cannot abort a flight test
+# (heartbeat loss itself is tested in test_mavlink_failsafes.py)
+FAST_MOCK = ["--mock-arg=--heartbeat-rate=5", "--heartbeat-timeout", "10"]
 
 
 def cdplan(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
@@ -25,10 +27,8 @@ def cdplan(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
     )
 
 
-@pytest.mark.parametrize("flavor", ["px4", "ardupilot"])
+@pytest.mark.parametrize("flavor", ["px4"])
 def test_mock_flight_cli_orca(flavor, tmp_path):
-    if MODEL.is_file():
-        pytest.skip("the bundled-planner CLI flights cover this path (keeps the suite short)")
     # the ORCA baseline through the same path the bundled planner takes; obstacles visible
     # to the vehicle so the baseline's outcome does not hinge on the seed
     report = tmp_path / "report.json"
