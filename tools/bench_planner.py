@@ -7,12 +7,16 @@ Measures, in one run and on one thread each:
 * the same decision by the torch ``DecisionModule`` in eager mode (batch of one robot);
 * a CrowdNav-style ``predict``: for each of the 81 actions, propagate in Python, compute the
   reward in Python and run one batch-of-1 forward of the value network (81 forwards);
-* ``step_batch`` throughput (decisions per second) for several robot counts at n = 10.
+* ``step_batch`` throughput (decisions per second) for several robot counts at n = 10;
+* with ``--baseline OLD.onnx``: the same ``Planner.step`` through another graph (e.g. an
+  earlier export of the same run), timed interleaved call by call with the main graph so both
+  see the same machine load, and the speed-up ratio.
 
 Usage::
 
     python tools/bench_planner.py                       # bundled cd-lstm-rl + its trained run
     python tools/bench_planner.py --run runs/NAME --model model.onnx --json bench.json
+    python tools/bench_planner.py --baseline old.onnx     # new graph vs old, side by side
 
 The torch module comes from ``--run`` (a run dir or .pt; default: the causal paper run when it
 exists, else an untrained module: speed does not depend on the weights). The ONNX graph is
@@ -46,6 +50,21 @@ def _times(fn, repeats: int, warmup: int = 20) -> np.ndarray:
         fn()
         out[i] = time.perf_counter() - t0
     return out * 1e3  # ms
+
+
+def _times_pair(fa, fb, repeats: int, warmup: int = 20) -> tuple[np.ndarray, np.ndarray]:
+    """Times of ``fa`` and ``fb`` called alternately (the same load for both), ms."""
+    for _ in range(warmup):
+        fa()
+        fb()
+    out = np.empty((2, repeats))
+    for i in range(repeats):
+        t0 = time.perf_counter()
+        fa()
+        t1 = time.perf_counter()
+        fb()
+        out[:, i] = (t1 - t0, time.perf_counter() - t1)
+    return out[0] * 1e3, out[1] * 1e3
 
 
 def _stats(t: np.ndarray) -> dict[str, float]:
@@ -100,7 +119,8 @@ def crowdnav_style_predict(module, robot, obstacles, mask):
 
 def lstm_floor_ms(n: int, repeats: int, *, hidden: int = 50, features: int = 14) -> float:
     """Median ms of onnxruntime's LSTM op alone at the decision graph's shape for n obstacles:
-    81 candidate next states + the current state = 82 sequences of n + 1 rows (pad row)."""
+    81 candidate next states + the current state = 82 sequences of max(n, 1) rows (the
+    always-masked pad row is dropped before the LSTM unless it is the only row)."""
     import onnxruntime as ort
     from onnx import TensorProto, helper
 
@@ -133,7 +153,7 @@ def lstm_floor_ms(n: int, repeats: int, *, hidden: int = 50, features: int = 14)
     so.intra_op_num_threads = 1
     so.inter_op_num_threads = 1
     sess = ort.InferenceSession(model.SerializeToString(), so, providers=["CPUExecutionProvider"])
-    x = rng.normal(0, 1, (n + 1, 82, features)).astype(np.float32)
+    x = rng.normal(0, 1, (max(n, 1), 82, features)).astype(np.float32)
     return float(np.median(_times(lambda: sess.run(None, {"x": x}), repeats)))
 
 
@@ -144,6 +164,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=400, help="timed calls per point (default 400)")
     ap.add_argument(
         "--crowdnav-repeats", type=int, default=15, help="CrowdNav-loop calls per point"
+    )
+    ap.add_argument(
+        "--baseline",
+        default=None,
+        help="another .onnx graph to time beside --model, interleaved call by call "
+        "(e.g. an earlier export); adds its median and the speed-up per n",
     )
     ap.add_argument("--json", default=None, help="write the results as JSON here")
     args = ap.parse_args(argv)
@@ -173,6 +199,9 @@ def main(argv: list[str] | None = None) -> int:
         model = Path(tmp.name) / "bench.onnx"
         export_onnx(module, model)
     planner = Planner.load(model, threads=1)
+    baseline = Planner.load(args.baseline, threads=1) if args.baseline else None
+    if baseline is not None:
+        print(f"baseline graph: {args.baseline} (timed interleaved with the planner graph)")
     print(f"planner graph: {model}\ntorch module: {module_src} ({module.backbone}, {module.state})")
     print(f"repeats {args.repeats} (CrowdNav loop {args.crowdnav_repeats}); one thread each\n")
 
@@ -180,12 +209,19 @@ def main(argv: list[str] | None = None) -> int:
     header = (
         f"{'n':>3} | {'Planner.step ms':>18} | {'torch eager ms':>16} | "
         f"{'CrowdNav loop ms':>16} | {'x eager':>7} | {'x CrowdNav':>10}"
+        + (f" | {'baseline ms':>11} | {'x baseline':>10}" if baseline else "")
     )
     print(header)
     print("-" * len(header))
     for n in N_OBSTACLES:
         obs = scene(n, seed=n)
-        t_plan = _times(lambda obs=obs: planner.step(obs), args.repeats)
+        t_base = None
+        if baseline is None:
+            t_plan = _times(lambda obs=obs: planner.step(obs), args.repeats)
+        else:
+            t_plan, t_base = _times_pair(
+                lambda obs=obs: planner.step(obs), lambda obs=obs: baseline.step(obs), args.repeats
+            )
         robot = torch.as_tensor(obs.robot_vector()[None], dtype=torch.float32)
         obst = torch.as_tensor(obs.obstacles[None], dtype=torch.float32).reshape(1, n, 5)
         mask = torch.ones(1, n)
@@ -211,10 +247,16 @@ def main(argv: list[str] | None = None) -> int:
                 "x_crowdnav": c["median"] / p["median"],
             }
         )
-        print(
+        line = (
             f"{n:>3} | {p['median']:7.3f} (p99 {p['p99']:6.3f}) | {e['median']:16.3f} | "
             f"{c['median']:16.2f} | {rows[-1]['x_eager']:7.1f} | {rows[-1]['x_crowdnav']:10.0f}"
         )
+        if t_base is not None:
+            b = _stats(t_base)
+            rows[-1]["baseline"] = b
+            rows[-1]["x_baseline"] = b["median"] / p["median"]
+            line += f" | {b['median']:11.3f} | {rows[-1]['x_baseline']:10.2f}"
+        print(line)
 
     print("\nstep_batch throughput at n = 10 (one session.run per call)")
     batch_rows = []
@@ -230,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         batch_rows.append({"robots": b, "median_ms": med, "decisions_per_s": b / med * 1e3})
         print(f"  {b:>4} robots: {med:8.3f} ms per call, {b / med * 1e3:9.0f} decisions/s")
 
-    print("\nwhat limits it: onnxruntime's LSTM op alone at the graph's shape (82 x (n + 1) steps)")
+    print("\nwhat limits it: onnxruntime's LSTM op alone at the graph's shape (82 x max(n, 1))")
     floor_rows = []
     for n in N_OBSTACLES:
         f = lstm_floor_ms(n, args.repeats)
@@ -249,6 +291,7 @@ def main(argv: list[str] | None = None) -> int:
 
         result = {
             "model": str(model),
+            "baseline": args.baseline,
             "module": module_src,
             "latency": rows,
             "step_batch": batch_rows,

@@ -22,6 +22,7 @@ graph therefore keeps one standard ONNX ``LSTM`` op with a dynamic sequence leng
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from .features import ROBOT_FEATURE_DIM, ROW_FEATURE_DIM
@@ -105,14 +106,37 @@ class LSTMEncoder(nn.Module):
         w[:, ROW_FEATURE_DIM] = 0.0
         w[:h, ROW_FEATURE_DIM] = PAD_GATE_WEIGHT  # PyTorch gate order: input, forget, cell, output
 
-    def prepare(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """Parameter-free part: sorted rows plus ``is_pad``, [R, N, 14] (padding first)."""
+    def prepare(
+        self, rows: torch.Tensor, mask: torch.Tensor, *, drop_pad_row: bool = False
+    ) -> torch.Tensor:
+        """Parameter-free part: sorted rows plus ``is_pad``, [R, N, 14] (padding first).
+
+        ``drop_pad_row``: the caller guarantees at least one padding row per sequence (the
+        decision module's :func:`~cdplan.train.features.append_pad_row`); the first sorted
+        row, a padding row, is then left out unless it is the only one ([R, max(N - 1, 1),
+        14]). From h0 = c0 = 0 a padding step leaves h = c = 0 exactly (module docstring), so
+        the encoding is unchanged and the LSTM runs one step less per sequence.
+        """
         key = distance_key(rows) if self.key == "distance" else criticality_key(rows)
-        key = torch.where(mask > 0.5, key, torch.full_like(key, _PAD_KEY))
+        key = torch.where(mask > 0.5, key, _PAD_KEY)
         order = torch.argsort(key, dim=1, descending=True)
-        rows = torch.gather(rows, 1, order.unsqueeze(-1).expand_as(rows))
-        m = torch.gather(mask, 1, order)
-        return torch.cat([rows * m.unsqueeze(-1), (1.0 - m).unsqueeze(-1)], dim=-1)
+        if drop_pad_row:  # order[:, 1:] unless N = 1 (the pad row alone)
+            n = key.shape[1]
+            if isinstance(n, torch.Tensor):  # a traced size while exporting: stays dynamic
+                start = torch.clamp(n - 1, max=1)
+                order = order.index_select(1, torch.arange(start, n, device=order.device))
+            elif n > 1:
+                order = order[:, 1:]
+        # Rows and mask sorted together by ONE row gather on the flattened [R * N, 14] table
+        # (``embedding`` is a plain ONNX Gather): the row offsets r * N are added to the order
+        # instead of expanding it to 14 columns for a GatherElements (slow in onnxruntime).
+        width = ROW_FEATURE_DIM + 1
+        ext = torch.cat([rows, mask.unsqueeze(-1)], dim=-1).reshape(-1, width)
+        n = key.shape[1]  # the table's row stride (``order`` may hold one row less)
+        offsets = torch.arange(order.shape[0], device=order.device).unsqueeze(1) * n
+        ext = F.embedding(order + offsets, ext)
+        m = ext[..., ROW_FEATURE_DIM:]
+        return torch.cat([ext[..., :ROW_FEATURE_DIM] * m, 1.0 - m], dim=-1)
 
     def encode(self, x: torch.Tensor) -> torch.Tensor:
         """Prepared input [R, N, 14] -> final LSTM hidden state [R, H]."""
@@ -136,8 +160,13 @@ class SARLEncoder(nn.Module):
     def reapply_constraints(self) -> None:
         """Nothing is frozen in SARL (kept for a uniform encoder interface)."""
 
-    def prepare(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """Parameter-free part: rows with the mask as a 14th column, [R, N, 14]."""
+    def prepare(
+        self, rows: torch.Tensor, mask: torch.Tensor, *, drop_pad_row: bool = False
+    ) -> torch.Tensor:
+        """Parameter-free part: rows with the mask as a 14th column, [R, N, 14].
+
+        ``drop_pad_row`` is accepted for a uniform interface and ignored (no sequence here).
+        """
         return torch.cat([rows, mask.unsqueeze(-1)], dim=-1)
 
     def encode(self, x: torch.Tensor) -> torch.Tensor:

@@ -27,7 +27,7 @@ from cdplan.runtime import StateSpec, state_spec
 from cdplan.runtime._actions import unit_action_set
 
 from .features import append_pad_row, lookahead_reward, propagate
-from .value import ValueNetwork
+from .value import ValueNetwork, rotate_actions
 
 OUTPUT_NAMES = ["q", "action", "velocity"]
 
@@ -67,6 +67,11 @@ class DecisionModule(nn.Module):
             "unit_actions",
             torch.as_tensor(unit_action_set(), dtype=torch.float32),
             persistent=False,
+        )
+        # which entries of the stacked (S_{t+1|a} x 81, S_t) axis are candidates (see forward)
+        n_act = self.unit_actions.shape[0]
+        self.register_buffer(
+            "stack_is_candidate", torch.arange(n_act + 1) < n_act, persistent=False
         )
 
     def config(self) -> dict:
@@ -139,12 +144,57 @@ class DecisionModule(nn.Module):
         *history: torch.Tensor,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(q [B, 81] float32, action [B] int64, velocity [B, 2] float32)``; see the class."""
-        states, actions, vel, reward, groups = self.lookahead(
-            robot, obstacles, obstacle_mask, *history
-        )
-        v = self.value(states, actions, groups).expand_as(reward)
-        discount = torch.pow(torch.full_like(robot[:, 6:7], self.gamma), self.dt * robot[:, 6:7])
-        q = reward + discount * v
+        spec = self.spec
+        n_hist = 3 * len(spec.history_obs_lags) + len(spec.history_action_lags)
+        if len(history) != n_hist:
+            raise ValueError(
+                f"history: state {self.state!r} expects {n_hist} history tensors "
+                f"{self.input_names[3:]}, got {len(history)}"
+            )
+        # The same states as :meth:`lookahead` (tested equal), built for a lean graph: the
+        # lags S_{t+1|a} (81 candidates) and S_t (1) are stacked on one axis and go through
+        # ONE feature pass, ONE sort and ONE encoder call; the obstacles of the stack are
+        # picked per entry by a constant selector (propagated for candidates, current for S_t).
+        obst, mask = append_pad_row(robot, obstacles, obstacle_mask)
+        vel = self.action_velocities(robot)
+        robot_next, obst_next = propagate(robot, obst, vel, self.dt)
+        reward = lookahead_reward(robot_next, obst_next, mask, self.dt)
+        shared = [k for k in spec.state_lags if k <= 1]
+        robots = {0: robot_next, 1: robot.unsqueeze(1)}
+        if shared == [0, 1]:
+            pick = self.stack_is_candidate.view(-1, 1, 1)
+            obst_s = torch.where(pick, obst_next, obst.unsqueeze(1))
+            robot_s = torch.cat([robot_next, robots[1]], dim=1)
+        elif shared:
+            obst_s = obst_next if shared == [0] else obst.unsqueeze(1)
+            robot_s = robots[shared[0]]
+        blocks: dict[int, tuple[torch.Tensor, torch.Tensor]] = {}
+        if shared:
+            sizes = [int(vel.shape[1]) if k == 0 else 1 for k in shared]
+            parts = self.value.encode_stacked(
+                robot_s, obst_s, mask.unsqueeze(1), sizes, pad_row=True
+            )
+            blocks.update(zip(shared, parts, strict=True))
+        i = 0
+        first_robot = {}
+        for k in spec.history_obs_lags:  # S_{t-k} = history input *_lag{k}: state lag k + 1
+            r_k, o_k, m_k = history[i : i + 3]
+            o_k, m_k = append_pad_row(r_k, o_k, m_k)
+            (blocks[k + 1],) = self.value.encode_stacked(
+                r_k.unsqueeze(1), o_k.unsqueeze(1), m_k.unsqueeze(1), [1], pad_row=True
+            )
+            first_robot[k + 1] = r_k.unsqueeze(1)
+            i += 3
+        past_act = {m: history[i + j].unsqueeze(1) for j, m in enumerate(spec.history_action_lags)}
+        actions = [vel if m == 1 else past_act[m - 1] for m in spec.action_lags]
+        k0 = spec.state_lags[0]
+        rotated = rotate_actions(robots[k0] if k0 <= 1 else first_robot[k0], actions)
+        v = self.value.head_value([blocks[k] for k in spec.state_lags], rotated)
+        v_pref = robot[:, 6:7]
+        discount = torch.pow(self.gamma, self.dt * v_pref)
+        q = reward + discount * v  # v: [B, 81] (or [B, 1], broadcast)
         action = torch.argmax(q, dim=1)
-        velocity = torch.gather(vel, 1, action.view(-1, 1, 1).expand(-1, 1, 2)).squeeze(1)
+        # = vel[b, action[b]]: the same product, picked from the constant unit set (one Gather,
+        # no batch-dependent gather/squeeze chain in the graph)
+        velocity = self.unit_actions[action] * v_pref
         return q, action, velocity

@@ -12,6 +12,7 @@ with ``px, py, vx, vy, radius`` plus ``mask`` [..., N] (1 real, 0 padding).
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 
 #: Robot-part feature columns (CrowdNav ``rotate``), robot-centric frame, x toward the goal.
 ROBOT_FEATURES = ("dg", "v_pref", "theta", "radius", "vx", "vy")
@@ -24,19 +25,38 @@ ROW_FEATURE_DIM = ROBOT_FEATURE_DIM + len(OBSTACLE_FEATURES)  # 13
 _GOAL_EPS = 1e-6
 
 
+# Goal-frame rotation as two elementwise products on 4-wide rows (two 2-vectors side by side,
+# e.g. relative position and velocity): rot(v) = v * [c, c, c, c] + swap(v) * [s, -s, s, -s]
+# with swap = (1, 0, 3, 2). Per component this is x*c + y*s and y*c - x*s, the same roundings
+# as CrowdNav's ``rotate`` written column by column, in a handful of graph nodes.
+_SWAP = [1, 0, 3, 2]
+_SIGN = (1.0, -1.0, 1.0, -1.0)
+
+
+def _frame(robot: torch.Tensor):
+    """``(dg [...], c4 [..., 4], s4 [..., 4])``: goal distance and the rotation factors."""
+    d = robot[..., 4:6] - robot[..., 0:2]
+    dg = torch.sqrt((d * d).sum(dim=-1))
+    ok = (dg > _GOAL_EPS).unsqueeze(-1)
+    safe = torch.where(ok, dg.unsqueeze(-1), 1.0)
+    cs = torch.where(ok, d / safe, d.new_tensor([1.0, 0.0]))
+    c4 = cs[..., 0:1] * d.new_ones(4)
+    s4 = cs[..., 1:2] * d.new_tensor(_SIGN)
+    return dg, c4, s4
+
+
+def _rotate4(v: torch.Tensor, c4: torch.Tensor, s4: torch.Tensor) -> torch.Tensor:
+    """[..., 4] rows of two world-frame vectors -> goal frame (factors from ``_frame``)."""
+    return v * c4 + v[..., _SWAP] * s4
+
+
 def goal_frame(robot: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """cos and sin (each [...]) of the angle from world x to the robot->goal direction.
 
     Computed as (dx, dy) / |d| rather than ``atan2`` (no ONNX op); |d| = 0 gives the world frame.
     """
-    dx = robot[..., 4] - robot[..., 0]
-    dy = robot[..., 5] - robot[..., 1]
-    dg = torch.sqrt(dx * dx + dy * dy)
-    ok = dg > _GOAL_EPS
-    safe = torch.where(ok, dg, torch.ones_like(dg))
-    cos = torch.where(ok, dx / safe, torch.ones_like(dg))
-    sin = torch.where(ok, dy / safe, torch.zeros_like(dg))
-    return cos, sin
+    _, c4, s4 = _frame(robot)
+    return c4[..., 0], s4[..., 0]
 
 
 def rotate_vectors(x: torch.Tensor, y: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor):
@@ -44,15 +64,18 @@ def rotate_vectors(x: torch.Tensor, y: torch.Tensor, cos: torch.Tensor, sin: tor
     return x * cos + y * sin, y * cos - x * sin
 
 
+def _robot_part(robot: torch.Tensor, dg: torch.Tensor, c4: torch.Tensor, s4: torch.Tensor):
+    # [dg, v_pref, theta = 0, radius, vx, vy]: rotate (vx, vy, 0, 0) and pick its first two
+    # components; theta = 0 (holonomic robot, as CrowdNav) comes from 0 * v_pref.
+    v = _rotate4(robot[..., 2:6] * robot.new_tensor([1.0, 1.0, 0.0, 0.0]), c4, s4)
+    vp = robot[..., 6:7]
+    return torch.cat([dg.unsqueeze(-1), vp, vp * 0.0, robot[..., 7:8], v[..., 0:2]], dim=-1)
+
+
 def robot_features(robot: torch.Tensor) -> torch.Tensor:
     """The robot part [dg, v_pref, theta = 0, radius, vx, vy] [..., 6] in its own goal frame."""
-    cos, sin = goal_frame(robot)
-    dx = robot[..., 4] - robot[..., 0]
-    dy = robot[..., 5] - robot[..., 1]
-    dg = torch.sqrt(dx * dx + dy * dy)
-    vx, vy = rotate_vectors(robot[..., 2], robot[..., 3], cos, sin)
-    theta = torch.zeros_like(dg)  # holonomic robot: CrowdNav sets theta = 0
-    return torch.stack([dg, robot[..., 6], theta, robot[..., 7], vx, vy], dim=-1)
+    dg, c4, s4 = _frame(robot)
+    return _robot_part(robot, dg, c4, s4)
 
 
 def joint_features(robot: torch.Tensor, obstacles: torch.Tensor, mask: torch.Tensor):
@@ -61,21 +84,24 @@ def joint_features(robot: torch.Tensor, obstacles: torch.Tensor, mask: torch.Ten
     Obstacle part: position relative to the robot and velocity, both in the robot's goal
     frame, radius, centre distance ``da`` and ``radius_sum``. Padding rows (``mask`` 0) are all
     zeros so they carry no information. Returns ``(rows, robot_part)`` with robot_part [..., 6].
+    Leading dims of ``robot`` [..., 8], ``obstacles`` [..., N, 5] and ``mask`` [..., N] only
+    need to broadcast; rows get the broadcast shape.
     """
-    cos, sin = goal_frame(robot)
-    rpart = robot_features(robot)
-    c = cos.unsqueeze(-1)
-    s = sin.unsqueeze(-1)
-    rel_x = obstacles[..., 0] - robot[..., 0:1]
-    rel_y = obstacles[..., 1] - robot[..., 1:2]
-    px, py = rotate_vectors(rel_x, rel_y, c, s)
-    vx, vy = rotate_vectors(obstacles[..., 2], obstacles[..., 3], c, s)
-    radius = obstacles[..., 4].expand_as(px)
-    da = torch.sqrt(rel_x * rel_x + rel_y * rel_y)
-    rsum = robot[..., 7:8] + radius
-    opart = torch.stack([px, py, vx, vy, radius, da, rsum], dim=-1)
-    rexp = rpart.unsqueeze(-2).expand(*opart.shape[:-1], ROBOT_FEATURE_DIM)
-    rows = torch.cat([rexp, opart], dim=-1) * mask.unsqueeze(-1)
+    dg, c4, s4 = _frame(robot)
+    rpart = _robot_part(robot, dg, c4, s4)
+    # (px - rx, py - ry, vx, vy) per row, then both vectors rotated at once
+    rel = obstacles[..., 0:4] - (
+        robot[..., 0:4] * robot.new_tensor([1.0, 1.0, 0.0, 0.0])
+    ).unsqueeze(-2)
+    rot = _rotate4(rel, c4.unsqueeze(-2), s4.unsqueeze(-2))
+    rel_xy = rel[..., 0:2]
+    da = torch.sqrt((rel_xy * rel_xy).sum(dim=-1, keepdim=True))
+    radius = obstacles[..., 4:5]
+    rsum = robot[..., 7:8].unsqueeze(-2) + radius
+    m = mask.unsqueeze(-1)
+    # the robot part is broadcast over the rows by the mask product (no Expand of shapes)
+    opart = torch.cat([rot, radius + da * 0.0, da, rsum], dim=-1) * m
+    rows = torch.cat([rpart.unsqueeze(-2) * (m + da * 0.0), opart], dim=-1)
     return rows, rpart
 
 
@@ -88,13 +114,17 @@ def propagate(
     Returns robot [B, A, 8] (position p + a*dt, velocity a) and obstacles [B, 1, N, 5]
     (p + v*dt; the same for every action, so left broadcastable instead of copied A times).
     """
-    n_act = velocities.shape[1]
-    r = robot.unsqueeze(1).expand(-1, n_act, -1)
+    r = robot.unsqueeze(1)
     pos = r[..., 0:2] + velocities * dt
-    robot_next = torch.cat([pos, velocities, r[..., 4:8]], dim=-1)
-    obst_pos = obstacles[..., 0:2] + obstacles[..., 2:4] * dt
-    obst_next = torch.cat([obst_pos, obstacles[..., 2:5]], dim=-1).unsqueeze(1)
-    return robot_next, obst_next
+    # goal, v_pref, radius broadcast over the actions (+ 0 * a: a broadcast, not an Expand)
+    rest = r[..., 4:8] + velocities[..., 0:1] * 0.0
+    robot_next = torch.cat([pos, velocities, rest], dim=-1)
+    # (px + vx*dt, py + vy*dt, vx + 0, vy + 0, radius + 0) in one product and sum
+    step = obstacles[..., _PROPAGATE_COLS] * obstacles.new_tensor([dt, dt, 0.0, 0.0, 0.0])
+    return robot_next, (obstacles + step).unsqueeze(1)
+
+
+_PROPAGATE_COLS = [2, 3, 2, 3, 2]
 
 
 def lookahead_reward(
@@ -115,31 +145,23 @@ def lookahead_reward(
     penalty; else robot within its radius of the goal -> success reward; else d_min < 0.2 ->
     (d_min - 0.2) * 0.5 * dt; else 0. Padding rows never count. Returns [B, A].
     """
-    dx = robot_next[..., 0:1] - obstacles_next[..., 0]
-    dy = robot_next[..., 1:2] - obstacles_next[..., 1]
-    dist = torch.sqrt(dx * dx + dy * dy) - robot_next[..., 7:8] - obstacles_next[..., 4]
-    m = mask.unsqueeze(1) > 0.5
-    big = torch.full_like(dist, 1e9)
-    dist = torch.where(m, dist, big)
+    diff = robot_next[..., 0:2].unsqueeze(-2) - obstacles_next[..., 0:2]
+    dist = torch.sqrt((diff * diff).sum(dim=-1)) - robot_next[..., 7:8] - obstacles_next[..., 4]
+    dist = torch.where(mask.unsqueeze(1) > 0.5, dist, 1e9)
     dmin = dist.min(dim=-1).values  # N >= 1 guaranteed by the caller's pad row
-    gdx = robot_next[..., 0] - robot_next[..., 4]
-    gdy = robot_next[..., 1] - robot_next[..., 5]
-    reached = torch.sqrt(gdx * gdx + gdy * gdy) < robot_next[..., 7]
-    zero = torch.zeros_like(dmin)
+    g = robot_next[..., 0:2] - robot_next[..., 4:6]
+    reached = torch.sqrt((g * g).sum(dim=-1)) < robot_next[..., 7]
     discomfort = torch.where(
-        dmin < discomfort_dist, (dmin - discomfort_dist) * discomfort_factor * dt, zero
+        dmin < discomfort_dist, (dmin - discomfort_dist) * discomfort_factor * dt, 0.0
     )
-    r = torch.where(reached, torch.full_like(dmin, success_reward), discomfort)
-    return torch.where(dmin < 0, torch.full_like(dmin, collision_penalty), r)
+    r = torch.where(reached, success_reward, discomfort)
+    return torch.where(dmin < 0, collision_penalty, r)
 
 
 def append_pad_row(robot: torch.Tensor, obstacles: torch.Tensor, mask: torch.Tensor):
     """Append one always-masked zero row so every obstacle axis has length >= 1 (n = 0 legal).
 
-    ``robot`` [B, 8], ``obstacles`` [B, N, 5], ``mask`` [B, N]. The pad row is built from
-    ``robot`` (never empty) rather than from ``obstacles``, which may have N = 0; this keeps the
-    exported graph free of zero-size reductions. Padding rows change no result.
+    ``robot`` [B, 8], ``obstacles`` [B, N, 5], ``mask`` [B, N]. One constant ``Pad`` each in
+    the exported graph (valid for N = 0 too); padding rows change no result.
     """
-    pad_o = (robot[:, :5] * 0.0).unsqueeze(1)
-    pad_m = robot[:, :1] * 0.0
-    return torch.cat([obstacles, pad_o], dim=1), torch.cat([mask, pad_m], dim=1)
+    return F.pad(obstacles, (0, 0, 0, 1)), F.pad(mask, (0, 1))

@@ -33,6 +33,18 @@ from .features import ROW_FEATURE_DIM, goal_frame, joint_features, rotate_vector
 StateLag = tuple[torch.Tensor, torch.Tensor, torch.Tensor]
 
 
+def rotate_actions(robot: torch.Tensor, actions: list[torch.Tensor]) -> list[torch.Tensor]:
+    """World-frame velocities [..., 2] -> the goal frame of ``robot`` [..., 8] (the first lag)."""
+    if not actions:
+        return []
+    cos, sin = goal_frame(robot)
+    out = []
+    for a in actions:
+        ax, ay = rotate_vectors(a[..., 0], a[..., 1], cos, sin)
+        out.append(torch.stack([ax, ay], dim=-1))
+    return out
+
+
 class ValueNetwork(nn.Module):
     """V(C): shared obstacle encoder for every state lag + value MLP 150-100-100-1."""
 
@@ -71,13 +83,7 @@ class ValueNetwork(nn.Module):
             m = mask.expand_as(rows[..., 0])
             x = self.encoder.prepare(rows.reshape(-1, n, ROW_FEATURE_DIM), m.reshape(-1, n))
             prepared.append((rpart, x.reshape(*rows.shape[:-1], x.shape[-1])))
-        rotated = []
-        if actions:
-            cos, sin = goal_frame(states[0][0])
-            for a in actions:
-                ax, ay = rotate_vectors(a[..., 0], a[..., 1], cos, sin)
-                rotated.append(torch.stack([ax, ay], dim=-1))
-        return prepared, rotated
+        return prepared, rotate_actions(states[0][0], actions)
 
     def evaluate(
         self,
@@ -108,11 +114,24 @@ class ValueNetwork(nn.Module):
             for i, e in zip(g, parts, strict=True):
                 lead = prepared[i][0].shape[:-1]
                 encs[i] = e.reshape(*lead, e.shape[-1])
+        blocks = [(rpart, enc) for (rpart, _), enc in zip(prepared, encs, strict=True)]
+        return self.head_value(blocks, rotated_actions)
+
+    def head_value(
+        self,
+        blocks: list[tuple[torch.Tensor, torch.Tensor]],
+        rotated_actions: list[torch.Tensor],
+    ) -> torch.Tensor:
+        """The value MLP on per-lag ``(robot_part, encoding)`` blocks and rotated actions.
+
+        V's first linear layer is applied per block (``W x = sum_k W_k x_k``, added in spec
+        order to the bias), so blocks with broadcastable leading dims are never concatenated.
+        """
         first = self.head[0]
         w = first.weight
         acc = first.bias
         col = 0
-        for (rpart, _), enc in zip(prepared, encs, strict=True):
+        for rpart, enc in blocks:
             block = torch.cat([rpart, enc], dim=-1)
             acc = acc + F.linear(block, w[:, col : col + self.block_dim])
             col += self.block_dim
@@ -120,6 +139,36 @@ class ValueNetwork(nn.Module):
             acc = acc + F.linear(a, w[:, col : col + 2])
             col += 2
         return self.head[1:](acc).squeeze(-1)
+
+    def encode_stacked(
+        self,
+        robot: torch.Tensor,
+        obstacles: torch.Tensor,
+        mask: torch.Tensor,
+        sizes: list[int],
+        *,
+        pad_row: bool = False,
+    ) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """Several state lags stacked on one axis, featurised and encoded in one pass.
+
+        ``robot`` [B, S, 8], ``obstacles`` [B, S, N, 5] and ``mask`` [B, S, N] (each may be
+        broadcast over S), S = sum(sizes): lag i owns the ``sizes[i]`` consecutive entries of
+        axis 1. Returns one ``(robot_part [B, s_i, 6], encoding [B, s_i, H])`` per lag, equal
+        to :meth:`prepare` + encoder per lag (the transforms are per row), with one feature
+        pass, one sort and one encoder call for all of them (the decision graph's hot path).
+        ``pad_row``: every sequence holds at least one padding row (see the encoder's
+        ``prepare(drop_pad_row=...)``).
+        """
+        rows, rpart = joint_features(robot, obstacles, mask)
+        n = rows.shape[-2]
+        m = mask + rows[..., 0] * 0.0  # mask broadcast to the rows' shape (no Expand)
+        x = self.encoder.prepare(
+            rows.reshape(-1, n, ROW_FEATURE_DIM), m.reshape(-1, n), drop_pad_row=pad_row
+        )
+        enc = self.encoder.encode(x).reshape(rows.shape[0], -1, self.encoder.out_dim)
+        return list(
+            zip(torch.split(rpart, sizes, dim=1), torch.split(enc, sizes, dim=1), strict=True)
+        )
 
     def forward(
         self,
