@@ -89,19 +89,22 @@ def joint_features(robot: torch.Tensor, obstacles: torch.Tensor, mask: torch.Ten
     """
     dg, c4, s4 = _frame(robot)
     rpart = _robot_part(robot, dg, c4, s4)
-    # (px - rx, py - ry, vx, vy) per row, then both vectors rotated at once
-    rel = obstacles[..., 0:4] - (
-        robot[..., 0:4] * robot.new_tensor([1.0, 1.0, 0.0, 0.0])
-    ).unsqueeze(-2)
-    rot = _rotate4(rel, c4.unsqueeze(-2), s4.unsqueeze(-2))
-    rel_xy = rel[..., 0:2]
-    da = torch.sqrt((rel_xy * rel_xy).sum(dim=-1, keepdim=True))
-    radius = obstacles[..., 4:5]
-    rsum = robot[..., 7:8].unsqueeze(-2) + radius
+    # Per-column [..., N] tensors: each robot quantity broadcasts along the contiguous obstacle
+    # axis (onnxruntime's fast broadcast path; 4-wide rows broadcast in spans of 4, slow at
+    # large N). Same formulas and roundings as CrowdNav's ``rotate``.
+    c = c4[..., 0:1]
+    s = s4[..., 0:1]
+    rel_x = obstacles[..., 0] - robot[..., 0:1]
+    rel_y = obstacles[..., 1] - robot[..., 1:2]
+    px, py = rotate_vectors(rel_x, rel_y, c, s)
+    vx, vy = rotate_vectors(obstacles[..., 2], obstacles[..., 3], c, s)
+    da = torch.sqrt(rel_x * rel_x + rel_y * rel_y)
+    radius = obstacles[..., 4] + da * 0.0  # broadcast to the rows' shape (no Expand)
+    rsum = robot[..., 7:8] + obstacles[..., 4]
     m = mask.unsqueeze(-1)
+    opart = torch.stack([px, py, vx, vy, radius, da, rsum], dim=-1)
     # the robot part is broadcast over the rows by the mask product (no Expand of shapes)
-    opart = torch.cat([rot, radius + da * 0.0, da, rsum], dim=-1) * m
-    rows = torch.cat([rpart.unsqueeze(-2) * (m + da * 0.0), opart], dim=-1)
+    rows = torch.cat([rpart.unsqueeze(-2) * (m + da.unsqueeze(-1) * 0.0), opart * m], dim=-1)
     return rows, rpart
 
 
