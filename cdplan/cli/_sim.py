@@ -13,22 +13,9 @@ from typing import Any
 
 def parse_obstacles(text: str) -> int | tuple[int, int]:
     """``"5"`` -> 5, ``"1-10"`` -> (1, 10); raises ValueError otherwise."""
-    s = str(text).strip()
-    try:
-        if "-" in s:
-            lo, hi = s.split("-", 1)
-            low, high = int(lo), int(hi)
-            if low < 0 or high < low:
-                raise ValueError
-            return (low, high)
-        n = int(s)
-        if n < 0:
-            raise ValueError
-        return n
-    except ValueError:
-        raise ValueError(
-            f"--obstacles: expected a count like 5 or a range like 1-10, got {text!r}"
-        ) from None
+    from cdplan.sim.cases import parse_obstacle_count
+
+    return parse_obstacle_count(text)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

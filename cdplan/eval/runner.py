@@ -177,22 +177,9 @@ def run_jobs(
 
     bar = task = None
     if progress and work:
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
+        from .._progress import progress_bar
 
-        bar = Progress(
-            TextColumn("[progress.description]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-        )
+        bar = progress_bar()
         bar.start()
         task = bar.add_task(f"episodes ({jobs} jobs)", total=missing_total)
     try:

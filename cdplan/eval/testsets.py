@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from cdplan.sim import Attack
+from cdplan.sim.cases import parse_obstacle_count
 
 ObstacleSpec = int | tuple[int, int]
 
@@ -33,23 +34,11 @@ def format_obstacles(obstacles: ObstacleSpec) -> str:
 
 def parse_obstacle_item(text: str, option: str = "--obstacles") -> ObstacleSpec:
     """``"5"`` -> 5, ``"1-10"`` -> (1, 10); ValueError naming ``option`` otherwise."""
-    s = str(text).strip()
-    try:
-        if "-" in s:
-            lo, hi = s.split("-", 1)
-            low, high = int(lo), int(hi)
-            if low < 0 or high < low:
-                raise ValueError
-            return (low, high)
-        n = int(s)
-        if n < 0:
-            raise ValueError
-        return n
-    except ValueError:
-        raise ValueError(
-            f"{option}: expected a count like 5, a range like 1-10 or a comma list of them "
-            f"(1,2,3 or 1-4,6-13), got {text!r}"
-        ) from None
+    return parse_obstacle_count(
+        text,
+        option=option,
+        expected="a count like 5, a range like 1-10 or a comma list of them (1,2,3 or 1-4,6-13)",
+    )
 
 
 def parse_obstacles(text: str, option: str = "--obstacles") -> list[ObstacleSpec]:

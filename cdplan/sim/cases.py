@@ -61,6 +61,32 @@ def check_obstacles(obstacles: Any) -> tuple[int, int]:
     return low, high
 
 
+def parse_obstacle_count(
+    text: str,
+    *,
+    option: str = "--obstacles",
+    expected: str = "a count like 5 or a range like 1-10",
+) -> int | tuple[int, int]:
+    """Parse a command-line obstacle count: ``"5"`` -> 5, ``"1-10"`` -> (1, 10).
+
+    Raises ``ValueError`` naming ``option`` and saying what was ``expected``.
+    """
+    s = str(text).strip()
+    try:
+        if "-" in s:
+            lo, hi = s.split("-", 1)
+            low, high = int(lo), int(hi)
+            if low < 0 or high < low:
+                raise ValueError
+            return (low, high)
+        n = int(s)
+        if n < 0:
+            raise ValueError
+        return n
+    except ValueError:
+        raise ValueError(f"{option}: expected {expected}, got {text!r}") from None
+
+
 def _pair(x: Any) -> tuple[float, float]:
     return (float(x[0]), float(x[1]))
 

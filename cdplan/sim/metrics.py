@@ -146,23 +146,9 @@ def run_episodes(
         records.append(run_episode(env, policy, case, case_index=i, seed=seed, gamma=gamma))
 
     if progress and cases:
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
+        from .._progress import progress_bar
 
-        with Progress(
-            TextColumn("[progress.description]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            transient=False,
-        ) as bar:
+        with progress_bar() as bar:
             task = bar.add_task(description, total=len(cases))
             for i, case in enumerate(cases):
                 one(i, case)
