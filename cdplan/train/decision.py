@@ -85,6 +85,31 @@ class DecisionModule(nn.Module):
         """The 81 world-frame action velocities of each row, [B, 81, 2], scaled by v_pref."""
         return self.unit_actions.unsqueeze(0) * robot[:, 6:7].unsqueeze(-1)
 
+    def _propagated(
+        self,
+        robot: torch.Tensor,
+        obstacles: torch.Tensor,
+        obstacle_mask: torch.Tensor,
+        history: tuple[torch.Tensor, ...],
+    ) -> tuple[torch.Tensor, ...]:
+        """Shared start of both paths: check the history count, append the pad row, the 81
+        candidate velocities, constant-velocity propagation and R(S_t, a).
+
+        Returns ``(obstacles, mask, velocities, robot_next, obstacles_next, reward)``.
+        """
+        spec = self.spec
+        n_hist = 3 * len(spec.history_obs_lags) + len(spec.history_action_lags)
+        if len(history) != n_hist:
+            raise ValueError(
+                f"history: state {self.state!r} expects {n_hist} history tensors "
+                f"{self.input_names[3:]}, got {len(history)}"
+            )
+        obst, mask = append_pad_row(robot, obstacles, obstacle_mask)
+        vel = self.action_velocities(robot)
+        robot_next, obst_next = propagate(robot, obst, vel, self.dt)
+        reward = lookahead_reward(robot_next, obst_next, mask, self.dt)
+        return obst, mask, vel, robot_next, obst_next, reward
+
     def lookahead(
         self,
         robot: torch.Tensor,
@@ -100,16 +125,9 @@ class DecisionModule(nn.Module):
         ``groups`` the encoder-call grouping for :meth:`ValueNetwork.forward`.
         """
         spec = self.spec
-        n_hist = 3 * len(spec.history_obs_lags) + len(spec.history_action_lags)
-        if len(history) != n_hist:
-            raise ValueError(
-                f"history: state {self.state!r} expects {n_hist} history tensors "
-                f"{self.input_names[3:]}, got {len(history)}"
-            )
-        obst, mask = append_pad_row(robot, obstacles, obstacle_mask)
-        vel = self.action_velocities(robot)
-        robot_next, obst_next = propagate(robot, obst, vel, self.dt)
-        reward = lookahead_reward(robot_next, obst_next, mask, self.dt)
+        obst, mask, vel, robot_next, obst_next, reward = self._propagated(
+            robot, obstacles, obstacle_mask, history
+        )
 
         past_obs: dict[int, tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = {}
         i = 0
@@ -145,20 +163,13 @@ class DecisionModule(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(q [B, 81] float32, action [B] int64, velocity [B, 2] float32)``; see the class."""
         spec = self.spec
-        n_hist = 3 * len(spec.history_obs_lags) + len(spec.history_action_lags)
-        if len(history) != n_hist:
-            raise ValueError(
-                f"history: state {self.state!r} expects {n_hist} history tensors "
-                f"{self.input_names[3:]}, got {len(history)}"
-            )
         # The same states as :meth:`lookahead` (tested equal), built for a lean graph: the
         # lags S_{t+1|a} (81 candidates) and S_t (1) are stacked on one axis and go through
         # ONE feature pass, ONE sort and ONE encoder call; the obstacles of the stack are
         # picked per entry by a constant selector (propagated for candidates, current for S_t).
-        obst, mask = append_pad_row(robot, obstacles, obstacle_mask)
-        vel = self.action_velocities(robot)
-        robot_next, obst_next = propagate(robot, obst, vel, self.dt)
-        reward = lookahead_reward(robot_next, obst_next, mask, self.dt)
+        obst, mask, vel, robot_next, obst_next, reward = self._propagated(
+            robot, obstacles, obstacle_mask, history
+        )
         shared = [k for k in spec.state_lags if k <= 1]
         robots = {0: robot_next, 1: robot.unsqueeze(1)}
         if shared == [0, 1]:
