@@ -13,17 +13,18 @@ import sys
 
 from .._version import __version__
 
-#: subcommand name -> module; add a line here when adding a subcommand.
+#: subcommand name -> module, in the order ``--help`` lists them (product first, then the
+#: research workflow, then the integrations); add a line here when adding a subcommand.
 COMMANDS: dict[str, str] = {
+    "demo": "cdplan.cli._demo",
     "sim": "cdplan.cli._sim",
     "train": "cdplan.cli._train",
+    "export": "cdplan.cli._export",
+    "eval": "cdplan.cli._eval",
+    "reproduce": "cdplan.cli._reproduce",
     "view": "cdplan.cli._view",
     "mavlink": "cdplan.cli._mavlink",
     "mock-autopilot": "cdplan.cli._mock_autopilot",
-    "export": "cdplan.cli._export",
-    "demo": "cdplan.cli._demo",
-    "eval": "cdplan.cli._eval",
-    "reproduce": "cdplan.cli._reproduce",
 }
 
 
