@@ -34,17 +34,31 @@ def screenshot(
     size: tuple[int, int] = (1280, 800),
     budget_ms: int = 4000,
     timeout_s: float = 180.0,
+    attempts: int = 1,
 ) -> Path:
     """Render ``url`` in headless Chromium and write a PNG of ``size`` pixels.
 
     ``budget_ms`` is Chromium's virtual-time budget (how long the page runs before the
-    capture). Raises ``RuntimeError`` when Chromium is missing or writes no image.
+    capture). Headless Chromium occasionally never finishes its virtual-time budget on a
+    WebGL page; each of ``attempts`` tries gets ``timeout_s`` and a fresh profile. Raises
+    ``RuntimeError`` when Chromium is missing or no try writes an image.
     """
     exe = find_chromium()
     if exe is None:
         raise RuntimeError(f"screenshot: no Chromium on PATH (tried {list(CHROMIUM_NAMES)})")
+    if attempts < 1:
+        raise ValueError(f"attempts: expected >= 1, got {attempts}")
     out = Path(out_png).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
+    for _ in range(attempts - 1):
+        with contextlib.suppress(RuntimeError):  # hung or imageless: retry, fresh profile
+            return _screenshot_once(exe, url, out, size, budget_ms, timeout_s)
+    return _screenshot_once(exe, url, out, size, budget_ms, timeout_s)
+
+
+def _screenshot_once(
+    exe: str, url: str, out: Path, size: tuple[int, int], budget_ms: int, timeout_s: float
+) -> Path:
     with tempfile.TemporaryDirectory(prefix="cdplan-chromium-") as profile:
         cmd = [
             exe,

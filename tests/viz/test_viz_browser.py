@@ -22,7 +22,8 @@ def test_chromium_renders_scene_and_gui(server, tmp_path):
     )
     for _ in range(8):
         app.step()
-    png = screenshot(f"http://127.0.0.1:{server.get_port()}/", tmp_path / "page.png", timeout_s=120)
+    url = f"http://127.0.0.1:{server.get_port()}/"
+    png = screenshot(url, tmp_path / "page.png", timeout_s=90, attempts=3)
     img = iio.imread(png)[..., :3].astype(int)
     assert img.shape == (800, 1280, 3)
     assert img.std() > 10 and len(np.unique(img.reshape(-1, 3), axis=0)) > 200  # not blank
