@@ -210,17 +210,21 @@ def sample_case(
     radii = [float(robot_radius)]
     r_new = float(obstacle_radius)
     rand = rng.random
+
+    def clear_of(x: float, y: float, points: list[tuple[float, float]]) -> bool:
+        """No placed agent's point closer than ``r_i + r_j + discomfort_dist`` to (x, y)."""
+        return not any(
+            math.hypot(x - q[0], y - q[1]) < r_new + ra + discomfort_dist
+            for q, ra in zip(points, radii, strict=True)
+        )
+
     for _ in range(n):
         if scenario == "circle-crossing":
             for _try in range(_MAX_TRIES):
                 angle = rand() * math.pi * 2
                 px = circle_radius * math.cos(angle) + (rand() - 0.5) * obstacle_v_pref
                 py = circle_radius * math.sin(angle) + (rand() - 0.5) * obstacle_v_pref
-                if not any(
-                    math.hypot(px - a[0], py - a[1]) < r_new + ra + discomfort_dist
-                    or math.hypot(px - g[0], py - g[1]) < r_new + ra + discomfort_dist
-                    for a, g, ra in zip(pos, goals, radii, strict=True)
-                ):
+                if clear_of(px, py, pos) and clear_of(px, py, goals):
                     break
             else:
                 raise ValueError(f"obstacles: cannot place {n} obstacles in {scenario}")
@@ -230,20 +234,14 @@ def sample_case(
             for _try in range(_MAX_TRIES):
                 px = rand() * square_width * 0.5 * sign
                 py = (rand() - 0.5) * square_width
-                if not any(
-                    math.hypot(px - a[0], py - a[1]) < r_new + ra + discomfort_dist
-                    for a, ra in zip(pos, radii, strict=True)
-                ):
+                if clear_of(px, py, pos):
                     break
             else:
                 raise ValueError(f"obstacles: cannot place {n} obstacles in {scenario}")
             for _try in range(_MAX_TRIES):
                 gx = rand() * square_width * 0.5 * -sign
                 gy = (rand() - 0.5) * square_width
-                if not any(
-                    math.hypot(gx - g[0], gy - g[1]) < r_new + ra + discomfort_dist
-                    for g, ra in zip(goals, radii, strict=True)
-                ):
+                if clear_of(gx, gy, goals):
                     break
             else:
                 raise ValueError(f"obstacles: cannot place {n} obstacle goals in {scenario}")
