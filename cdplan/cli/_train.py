@@ -27,6 +27,12 @@ _FIELDS: list[tuple[str, type, str]] = [
         "targets of demonstration transitions kept in replay: mc (their Monte-Carlo returns, "
         "as CrowdNav) or td (bootstrapped like RL transitions)",
     ),
+    (
+        "timeout_episodes",
+        str,
+        "timed-out RL episodes: drop (Algorithm 1 line 19 stores only collided or reached "
+        "episodes) or store (kept, their last transition bootstrapped, not terminal)",
+    ),
     ("rl_episodes", int, "RL episodes N_e"),
     ("rl_lr", float, "RL learning rate (SGD)"),
     ("momentum", float, "SGD momentum (imitation and RL)"),

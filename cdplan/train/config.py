@@ -43,6 +43,11 @@ class TrainConfig:
         "targets of demonstration transitions kept in replay: mc (their Monte-Carlo returns, "
         "as CrowdNav) or td (bootstrapped like RL transitions)",
     )
+    timeout_episodes: str = _f(
+        "drop",
+        "timed-out RL episodes: drop (Algorithm 1 line 19 stores only collided or reached "
+        "episodes) or store (kept, their last transition bootstrapped, not terminal)",
+    )
     rl_episodes: int = _f(2000, "RL episodes N_e")
     rl_lr: float = _f(0.001, "RL learning rate (SGD)")
     momentum: float = _f(0.9, "SGD momentum (imitation and RL)")
@@ -67,6 +72,10 @@ class TrainConfig:
             raise ValueError(f"state: expected one of {sorted(STATE_VARIANTS)}, got {self.state!r}")
         if self.demo_targets not in ("mc", "td"):
             raise ValueError(f"demo_targets: expected 'mc' or 'td', got {self.demo_targets!r}")
+        if self.timeout_episodes not in ("drop", "store"):
+            raise ValueError(
+                f"timeout_episodes: expected 'drop' or 'store', got {self.timeout_episodes!r}"
+            )
         if not 0 <= self.obstacles_low <= self.obstacles_high:
             raise ValueError(
                 "obstacles: expected 0 <= obstacles_low <= obstacles_high, got "

@@ -332,8 +332,8 @@ class _Run:
             )
             for r in results:
                 self.recent.append(_OUTCOME_CODES[r.outcome])
-                if r.terminal:
-                    idx = self.memory.push_episode(r.states, r.rewards, True, self.value)
+                if r.terminal or cfg.timeout_episodes == "store":
+                    idx = self.memory.push_episode(r.states, r.rewards, r.terminal, self.value)
                     if idx is not None:
                         self.target.eval()
                         self.memory.refresh_targets(self.target, idx)

@@ -137,3 +137,17 @@ def test_load_decision_module_rejects_other_files(tmp_path):
     torch.save({"format": 99}, tmp_path / "x.pt")
     with pytest.raises(ValueError, match="not a cdplan model/checkpoint of format 1"):
         load_decision_module(tmp_path / "x.pt")
+
+
+def test_timed_out_episodes_are_dropped_unless_stored(tmp_path):
+    # 2 s episodes: nobody reaches the goal 8 m away, every episode times out
+    cfg = preset("smoke", time_limit=2.0, il_episodes=0, rl_episodes=8, val_cases=0)
+    cfg = cfg.replace(final_val_cases=1)
+    dropped = train(cfg, tmp_path / "drop")
+    assert dropped["memory"] == 0  # Algorithm 1 line 19: only collided or reached episodes
+    stored = train(cfg.replace(timeout_episodes="store"), tmp_path / "store")
+    assert stored["memory"] > 0
+    ckpt = torch.load(tmp_path / "store" / "checkpoint.pt", weights_only=True)
+    assert float(ckpt["replay"]["done"].sum()) == 0.0  # truncated: bootstrapped, not terminal
+    with pytest.raises(ValueError, match="timeout_episodes: expected 'drop' or 'store'"):
+        TrainConfig(timeout_episodes="keep")
