@@ -25,7 +25,7 @@ import collections
 import numpy as np
 
 from cdplan.eval.models import resolve_model
-from cdplan.sim import make_cases
+from cdplan.sim import make_cases, run_episode
 from cdplan.sim.cases import parse_obstacle_count
 from cdplan.sim.env import CrowdNavEnv
 
@@ -36,29 +36,30 @@ NEAR = 1.0  # m, surface to surface
 def classify(policy, case, window_ticks: int) -> tuple[str, float]:
     """(class, final goal distance in m) of one episode; class "success" when it succeeds."""
     env = CrowdNavEnv(obstacles=case.n_obstacles, max_obstacles=max(case.n_obstacles, 1))
-    obs, _ = env.reset(options={"case": case})
-    policy.reset()
-    ticks: list[tuple[float, float]] = []  # (closest surface distance, fastest obstacle speed)
-    while True:
-        obs, _, terminated, truncated, info = env.step(policy(obs))
+    # per tick (the observation each action was chosen from): closest surface distance,
+    # fastest obstacle speed, speed of the closest obstacle
+    ticks: list[tuple[float, float, float]] = []
+
+    def on_step(obs, action, reward, info) -> None:
         ob = np.asarray(obs["obstacles"], dtype=np.float64)[: case.n_obstacles]
-        if len(ob):
-            gap = np.hypot(*(ob[:, :2] - env.robot_pos).T) - ob[:, 4] - case.robot_radius
-            ticks.append((float(gap.min()), float(np.hypot(ob[:, 2], ob[:, 3]).max())))
-        else:
-            ticks.append((np.inf, 0.0))
-        if terminated or truncated:
-            break
-    outcome = str(info["outcome"])
+        if not len(ob):
+            ticks.append((np.inf, 0.0, 0.0))
+            return
+        gap = np.hypot(*(ob[:, :2] - np.asarray(obs["robot_pos"])).T) - ob[:, 4] - case.robot_radius
+        speed = np.hypot(ob[:, 2], ob[:, 3])
+        ticks.append((float(gap.min()), float(speed.max()), float(speed[np.argmin(gap)])))
+
+    record = run_episode(env, policy, case, on_step=on_step)
     goal_distance = float(np.hypot(*(env.robot_pos - np.asarray(case.robot_goal))))
-    if outcome == "success":
+    if record.outcome == "success":
         return "success", goal_distance
-    if outcome == "collision":
-        return ("collision, moving" if ticks[-1][1] >= STATIC_SPEED else "collision, static"), 0.0
+    if record.outcome == "collision":
+        moving = ticks[-1][2] >= STATIC_SPEED
+        return ("collision, moving" if moving else "collision, static"), 0.0
     last = ticks[-window_ticks:]
-    if max(s for _, s in last) >= STATIC_SPEED:
+    if max(s for _, s, _ in last) >= STATIC_SPEED:
         return "timeout, among moving obstacles", goal_distance
-    if min(g for g, _ in last) >= NEAR:
+    if min(g for g, _, _ in last) >= NEAR:
         return "timeout, stalled in open space", goal_distance
     return "timeout, stalled at a static obstacle", goal_distance
 

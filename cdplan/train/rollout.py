@@ -37,7 +37,8 @@ class EpisodeResult:
 
     @property
     def terminal(self) -> bool:
-        """Ended by success or collision (stored in memory); timeouts are not."""
+        """Ended by success or collision; a timeout is a truncation (stored only with
+        ``timeout_episodes="store"``, its last transition bootstrapped)."""
         return self.outcome in ("success", "collision")
 
 
