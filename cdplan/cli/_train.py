@@ -24,8 +24,9 @@ _FIELDS: list[tuple[str, type, str]] = [
     (
         "demo_targets",
         str,
-        "targets of demonstration transitions kept in replay: mc (their Monte-Carlo returns, "
-        "as CrowdNav) or td (bootstrapped like RL transitions)",
+        "demonstration transitions in the replay memory: mc (kept, their Monte-Carlo returns "
+        "as targets, as CrowdNav), td (kept, bootstrapped like RL transitions) or none (not "
+        "kept: the RL memory starts empty)",
     ),
     (
         "timeout_episodes",

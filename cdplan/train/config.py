@@ -40,8 +40,9 @@ class TrainConfig:
     il_safety_space: float = _f(0.15, "ORCA demonstrator's safety space (m), robot invisible")
     demo_targets: str = _f(
         "mc",
-        "targets of demonstration transitions kept in replay: mc (their Monte-Carlo returns, "
-        "as CrowdNav) or td (bootstrapped like RL transitions)",
+        "demonstration transitions in the replay memory: mc (kept, their Monte-Carlo returns "
+        "as targets, as CrowdNav), td (kept, bootstrapped like RL transitions) or none (not "
+        "kept: the RL memory starts empty)",
     )
     timeout_episodes: str = _f(
         "drop",
@@ -70,8 +71,10 @@ class TrainConfig:
             raise ValueError(f"backbone: expected one of {list(BACKBONES)}, got {self.backbone!r}")
         if self.state not in STATE_VARIANTS:
             raise ValueError(f"state: expected one of {sorted(STATE_VARIANTS)}, got {self.state!r}")
-        if self.demo_targets not in ("mc", "td"):
-            raise ValueError(f"demo_targets: expected 'mc' or 'td', got {self.demo_targets!r}")
+        if self.demo_targets not in ("mc", "td", "none"):
+            raise ValueError(
+                f"demo_targets: expected 'mc', 'td' or 'none', got {self.demo_targets!r}"
+            )
         if self.timeout_episodes not in ("drop", "store"):
             raise ValueError(
                 f"timeout_episodes: expected 'drop' or 'store', got {self.timeout_episodes!r}"

@@ -15,7 +15,8 @@ episodes run in lockstep groups of ``parallel_envs`` and the group's
 refreshed at the end of the group in which a multiple of ``target_update`` episodes is reached;
 demonstration transitions stay in the replay memory with their Monte-Carlo returns as fixed
 targets (as in CrowdNav, whose imitation samples keep their values in memory during RL;
-``demo_targets="td"`` bootstraps them like RL transitions instead).
+``demo_targets="td"`` bootstraps them like RL transitions instead, ``"none"`` leaves them out
+of the memory).
 """
 
 from __future__ import annotations
@@ -236,8 +237,9 @@ class _Run:
                 ds_states.extend(r.states[:-1])
                 ds_values.append(mc)
                 # target values of these slots are filled in by refresh_all_targets below
-                fixed = mc if cfg.demo_targets == "mc" else None
-                self.memory.push_episode(r.states, r.rewards, True, self.value, fixed)
+                if cfg.demo_targets != "none":
+                    fixed = mc if cfg.demo_targets == "mc" else None
+                    self.memory.push_episode(r.states, r.rewards, True, self.value, fixed)
             if bar:
                 bar.advance(task, n)
         if ds_states and cfg.il_epochs > 0:

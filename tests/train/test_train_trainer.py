@@ -151,3 +151,14 @@ def test_timed_out_episodes_are_dropped_unless_stored(tmp_path):
     assert float(ckpt["replay"]["done"].sum()) == 0.0  # truncated: bootstrapped, not terminal
     with pytest.raises(ValueError, match="timeout_episodes: expected 'drop' or 'store'"):
         TrainConfig(timeout_episodes="keep")
+
+
+def test_demonstrations_can_be_left_out_of_the_replay_memory(tmp_path):
+    cfg = preset("smoke", rl_episodes=0, val_cases=0, final_val_cases=1)
+    kept = train(cfg, tmp_path / "mc")
+    assert kept["memory"] > 0 and kept["demonstrations"]["stored"] > 0
+    none = train(cfg.replace(demo_targets="none"), tmp_path / "none")
+    assert none["memory"] == 0  # imitation still trained on them, the RL memory starts empty
+    assert none["demonstrations"]["stored"] == kept["demonstrations"]["stored"]
+    with pytest.raises(ValueError, match="demo_targets: expected 'mc', 'td' or 'none'"):
+        TrainConfig(demo_targets="drop")
