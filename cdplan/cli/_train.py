@@ -77,8 +77,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--preset",
         default="paper",
-        choices=["paper", "crowdnav", "smoke"],
-        help="paper: N_e 2000 (section 6.1); crowdnav: 10000 episodes; smoke: seconds",
+        choices=["paper", "long", "crowdnav", "smoke"],
+        help="paper: N_e 2000 (section 6.1); long: paper continued to 4000 episodes; "
+        "crowdnav: 10000 episodes; smoke: seconds",
     )
     p.add_argument("--seed", type=int, default=0, help="training seed (init, exploration, cases)")
     p.add_argument("--out", required=True, help="run directory (created; e.g. runs/NAME)")
@@ -86,6 +87,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--resume",
         action="store_true",
         help="continue the run in --out from its last checkpoint (same options required)",
+    )
+    p.add_argument(
+        "--extend-from",
+        metavar="RUN",
+        default=None,
+        help="start --out from the finished run RUN and continue it to --rl-episodes episodes "
+        "with the same exploration schedule (the config is RUN's; other options are ignored)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
     g = p.add_argument_group("config overrides (default: the preset's value)")
@@ -96,11 +104,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from cdplan.train import preset, train
+    from cdplan.train import extend, preset, train
 
     overrides = {n: getattr(args, n) for n, _, _ in _FIELDS if getattr(args, n) is not None}
-    cfg = preset(args.preset, backbone=args.backbone, state=args.state, seed=args.seed, **overrides)
-    summary = train(cfg, args.out, resume=args.resume, progress=not args.no_progress)
+    if args.extend_from is not None:
+        if args.resume:
+            raise ValueError(
+                "--extend-from: starts a new run directory; resume a killed extension with "
+                "--resume and its options (--rl-episodes N --epsilon-decay D, in its summary)"
+            )
+        if args.rl_episodes is None:
+            raise ValueError("--extend-from: expected --rl-episodes (the new total), got none")
+        cfg = extend(args.extend_from, args.out, args.rl_episodes)
+    else:
+        cfg = preset(
+            args.preset, backbone=args.backbone, state=args.state, seed=args.seed, **overrides
+        )
+    resume = args.resume or args.extend_from is not None
+    summary = train(cfg, args.out, resume=resume, progress=not args.no_progress)
     val = summary["validation"]
     print(
         json.dumps(

@@ -1,9 +1,9 @@
 """Training configuration: one dataclass with documented fields, and the named presets.
 
 Every field's ``metadata["help"]`` is its documentation (units included); ``cdplan train``
-turns them into ``--help`` text. Presets: ``paper`` (N_e = 2000, section 6.1 values),
-``crowdnav`` (CrowdNav's 10000-episode schedule and 3000-episode imitation), ``smoke`` (seconds,
-for tests and CI).
+turns them into ``--help`` text. Presets: ``paper`` (N_e = 2000, section 6.1 values), ``long``
+(``paper`` continued to 4000 episodes, same exploration schedule), ``crowdnav`` (CrowdNav's
+10000-episode schedule and 3000-episode imitation), ``smoke`` (seconds, for tests and CI).
 """
 
 from __future__ import annotations
@@ -126,6 +126,20 @@ class TrainConfig:
         frac = 1.0 if span <= 0 else min(1.0, episode / span)
         return self.epsilon_start + (self.epsilon_end - self.epsilon_start) * frac
 
+    def extended(self, rl_episodes: int) -> TrainConfig:
+        """This config with more RL episodes and the same exploration schedule.
+
+        ``epsilon_decay`` is rescaled so that :meth:`epsilon` is unchanged for every episode
+        (the decay still ends at episode ``epsilon_decay * self.rl_episodes``): a run of the
+        extended config equals this one over this one's episodes, then goes on.
+        """
+        if rl_episodes <= self.rl_episodes:
+            raise ValueError(
+                f"rl_episodes: expected more than the run's {self.rl_episodes}, got {rl_episodes}"
+            )
+        span = self.epsilon_decay * self.rl_episodes
+        return self.replace(rl_episodes=rl_episodes, epsilon_decay=span / rl_episodes)
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
@@ -145,6 +159,9 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Paper section 6.1: N_e = 2000, target update 50, gamma 0.9, lr 0.001, batch 100 x 100.
     # The imitation set is smaller than CrowdNav's 3000 x 50 (see docs/training.md).
     "paper": {},
+    # The paper preset continued to N_e = 4000 with the same epsilon schedule (0.5 -> 0.1 over
+    # the first 800 episodes): where our paper runs reach the paper's success (docs/training.md).
+    "long": {"rl_episodes": 4000, "epsilon_decay": 0.2},
     # CrowdNav's train.config: 10000 RL episodes, epsilon over 4000, 3000 x 50 imitation.
     "crowdnav": {
         "rl_episodes": 10_000,

@@ -401,6 +401,36 @@ def _progress(enabled: bool):
     return progress_bar()
 
 
+def extend(src_dir: str | Path, out_dir: str | Path, rl_episodes: int) -> TrainConfig:
+    """Start ``out_dir`` from the finished run in ``src_dir``, to be continued to ``rl_episodes``.
+
+    Copies the source's final checkpoint with its config :meth:`~TrainConfig.extended` (same
+    exploration schedule) and returns that config; ``train(config, out_dir, resume=True)``
+    then runs the remaining episodes. The result equals an unbroken run of the extended config
+    (tested), so a 2000-episode ``paper`` run extended to 4000 is a ``long``-preset run.
+    """
+    src, out = Path(src_dir), Path(out_dir)
+    ckpt_path = src / CHECKPOINT_NAME
+    if not ckpt_path.is_file():
+        raise ValueError(f"extend: no {CHECKPOINT_NAME} in run directory {src}")
+    saved = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+    if saved.get("format") != FORMAT_VERSION:
+        raise ValueError(f"{ckpt_path}: checkpoint format {saved.get('format')} unsupported")
+    cfg = TrainConfig.from_dict(saved["config"])
+    if saved["episode"] != cfg.rl_episodes or not (src / SUMMARY_NAME).is_file():
+        raise ValueError(
+            f"extend: {src} is not a finished run (episode {saved['episode']} of "
+            f"{cfg.rl_episodes}); resume it first"
+        )
+    new = cfg.extended(rl_episodes)
+    if (out / CHECKPOINT_NAME).exists() or (out / SUMMARY_NAME).exists():
+        raise ValueError(f"out: {out} already holds a run; use another directory")
+    out.mkdir(parents=True, exist_ok=True)
+    saved["config"] = new.to_dict()
+    atomic_torch_save(saved, out / CHECKPOINT_NAME)
+    return new
+
+
 def train(
     config: TrainConfig,
     out_dir: str | Path,

@@ -38,6 +38,13 @@ def test_smoke_run_and_refusal_to_overwrite(tmp_path, capsys):
     assert (out / "summary.json").is_file() and (out / "checkpoint.pt").is_file()
     assert main(["train", "--preset", "smoke", "--out", str(out), "--no-progress"]) == 2
     assert "already holds a run; pass resume=True (--resume)" in capsys.readouterr().err
+    ext = ["train", "--extend-from", str(out), "--out", str(tmp_path / "ext"), "--no-progress"]
+    assert main(ext) == 2
+    assert "--extend-from: expected --rl-episodes (the new total)" in capsys.readouterr().err
+    assert main([*ext, "--rl-episodes", "24"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    summary = json.loads((tmp_path / "ext" / "summary.json").read_text())
+    assert summary["episodes"] == 24 and summary["config"]["rl_episodes"] == 24
 
 
 def test_bad_override_is_a_clear_error(tmp_path, capsys):

@@ -8,7 +8,7 @@ import json
 import pytest
 import torch
 
-from cdplan.train import TrainConfig, load_decision_module, preset, train
+from cdplan.train import TrainConfig, extend, load_decision_module, preset, train
 from cdplan.train.trainer import CSV_COLUMNS, discounted_returns
 
 
@@ -162,3 +162,26 @@ def test_demonstrations_can_be_left_out_of_the_replay_memory(tmp_path):
     assert none["demonstrations"]["stored"] == kept["demonstrations"]["stored"]
     with pytest.raises(ValueError, match="demo_targets: expected 'mc', 'td' or 'none'"):
         TrainConfig(demo_targets="drop")
+
+
+def test_extending_a_finished_run_equals_an_unbroken_longer_run(smoke_run, tmp_path):
+    out, _ = smoke_run
+    cfg = preset("smoke").extended(32)
+    assert [cfg.epsilon(e) for e in range(16)] == [preset("smoke").epsilon(e) for e in range(16)]
+    assert extend(out, tmp_path / "ext", 32) == cfg
+    extended = train(cfg, tmp_path / "ext", resume=True)
+    unbroken = train(cfg, tmp_path / "unbroken")
+    assert _rows(tmp_path / "ext" / "log.csv") == _rows(tmp_path / "unbroken" / "log.csv")
+    w1, w2 = _weights(tmp_path / "ext"), _weights(tmp_path / "unbroken")
+    assert all(torch.equal(w1[k], w2[k]) for k in w1)
+    assert extended["validation"] == unbroken["validation"]
+    with pytest.raises(ValueError, match="already holds a run"):
+        extend(out, tmp_path / "ext", 64)
+    with pytest.raises(ValueError, match="rl_episodes: expected more than the run's 16, got 16"):
+        extend(out, tmp_path / "same", 16)
+    with pytest.raises(ValueError, match=r"extend: no checkpoint\.pt in run directory"):
+        extend(tmp_path / "nothing", tmp_path / "x", 32)
+
+
+def test_long_preset_is_the_paper_preset_extended():
+    assert preset("long") == preset("paper").extended(4000)
