@@ -21,6 +21,19 @@ def test_every_config_field_is_an_option_with_its_help():
         assert typ is type(fields[name].default), name
 
 
+def test_choices_mirror_the_library():
+    from cdplan.runtime import STATE_VARIANTS
+    from cdplan.train import PRESETS
+    from cdplan.train.backbones import BACKBONES
+
+    actions = {
+        a.dest: a for a in build_parser()._subparsers._group_actions[0].choices["train"]._actions
+    }
+    assert list(actions["preset"].choices) == list(PRESETS)
+    assert set(actions["backbone"].choices) == set(BACKBONES)
+    assert set(actions["state"].choices) == set(STATE_VARIANTS)
+
+
 def test_help_explains_the_options(capsys):
     with pytest.raises(SystemExit):
         build_parser().parse_args(["train", "--help"])
