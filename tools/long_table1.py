@@ -11,30 +11,28 @@ differences with a percentile bootstrap over cases) and ``episodes.csv.gz``.
 from __future__ import annotations
 
 import argparse
-import csv
-import gzip
-import io
 import json
 from pathlib import Path
 
 import numpy as np
 
+from cdplan.eval.io import write_csv_atomic, write_json_atomic
+from cdplan.eval.stats import paired_difference
+
 STATES = ("noncausal", "causal")
 SEEDS = (0, 1, 2)
+COLUMNS = ("state", "training_seed", "case_index", "n_obstacles", "outcome", "time")
 
 
 def _model(path: Path) -> dict:
     return next(iter(json.loads(path.read_text())["models"].values()))
 
 
-def paired(c: dict, n: dict, outcome: str, resamples: int = 2000) -> list:
-    """Mean of (causal - non-causal) indicator of ``outcome`` over shared cases, with a CI."""
+def paired(c: dict, n: dict, outcome: str) -> list:
+    """Causal minus non-causal rate of ``outcome`` over the shared cases, with its 95 % CI."""
     idx = sorted(set(c) & set(n))
-    d = np.array([(c[i] == outcome) - (n[i] == outcome) for i in idx], dtype=float)
-    rng = np.random.default_rng(0)
-    boot = [d[rng.integers(0, len(d), len(d))].mean() for _ in range(resamples)]
-    lo, hi = np.percentile(boot, [2.5, 97.5])
-    return [round(float(d.mean()), 3), [round(float(lo), 3), round(float(hi), 3)]]
+    d = paired_difference([n[i] == outcome for i in idx], [c[i] == outcome for i in idx])
+    return [round(d["difference"], 3), [round(x, 3) for x in d["ci95"]]]
 
 
 def main() -> None:
@@ -49,9 +47,7 @@ def main() -> None:
         "runs": {},
         "paired_causal_minus_noncausal": {},
     }
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["state", "training_seed", "case_index", "n_obstacles", "outcome", "time"])
+    rows = []
     outcomes = {}
     for s in SEEDS:
         for st in STATES:
@@ -59,8 +55,7 @@ def main() -> None:
             keys = ("cases", "success_rate", "collision_rate", "timeout_rate", "nav_time", "ci95")
             out["runs"][f"{st}-s{s}"] = {k: m[k] for k in keys} | {"sha256": m["model"]["sha256"]}
             outcomes[st, s] = {e["case_index"]: e["outcome"] for e in m["episodes"]}
-            for e in m["episodes"]:
-                w.writerow([st, s, e["case_index"], e["n_obstacles"], e["outcome"], e["time"]])
+            rows += [[st, s, *(e[k] for k in COLUMNS[2:])] for e in m["episodes"]]
         out["paired_causal_minus_noncausal"][f"s{s}"] = {
             o: paired(outcomes["causal", s], outcomes["noncausal", s], o)
             for o in ("success", "collision", "timeout")
@@ -68,12 +63,9 @@ def main() -> None:
     for st in STATES:
         rates = [out["runs"][f"{st}-s{s}"]["success_rate"] for s in SEEDS]
         out[f"mean_success_{st}"] = round(float(np.mean(rates)), 4)
-    dst = Path(args.out)
-    dst.mkdir(parents=True, exist_ok=True)
-    (dst / "summary.json").write_text(json.dumps(out, indent=1))
-    with gzip.open(dst / "episodes.csv.gz", "wt") as f:
-        f.write(buf.getvalue())
-    print(json.dumps({k: v for k, v in out.items() if k.startswith(("mean", "paired"))}, indent=1))
+    write_json_atomic(Path(args.out) / "summary.json", out, indent=1)
+    write_csv_atomic(Path(args.out) / "episodes.csv.gz", COLUMNS, rows)
+    print(json.dumps({k: v for k, v in out.items() if k.startswith(("mean", "paired"))}))
 
 
 if __name__ == "__main__":

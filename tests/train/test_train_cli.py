@@ -55,7 +55,7 @@ def test_smoke_run_and_refusal_to_overwrite(tmp_path, capsys):
     assert main(ext) == 2
     assert "--extend-from: expected --rl-episodes (the new total)" in capsys.readouterr().err
     assert main([*ext, "--rl-episodes", "24"]) == 0
-    printed = json.loads(capsys.readouterr().out)
+    assert json.loads(capsys.readouterr().out)["validation"]["cases"] == 8
     summary = json.loads((tmp_path / "ext" / "summary.json").read_text())
     assert summary["episodes"] == 24 and summary["config"]["rl_episodes"] == 24
 
