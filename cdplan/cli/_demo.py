@@ -7,6 +7,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ._checks import check_min, check_output_file
+
 #: What the demo compares by default: the bundled causal (CD-DRL-MP) and non-causal planners.
 DEFAULT_MODELS = ("cd-lstm-rl", "lstm-rl")
 
@@ -55,10 +57,9 @@ def _fmt(x: Any, spec: str = ".3f") -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.cases < 1:
-        raise ValueError(f"--cases: expected >= 1, got {args.cases}")
-    if args.seed < 0:
-        raise ValueError(f"--seed: expected >= 0, got {args.seed}")
+    check_min(args.cases, 1, flag="--cases")
+    check_min(args.seed, 0, flag="--seed")
+    check_output_file(args.json, flag="--json")
 
     from rich.console import Console
     from rich.table import Table
@@ -69,7 +70,10 @@ def run(args: argparse.Namespace) -> int:
     from ._sim import parse_obstacles, write_json_atomic
 
     obstacles = parse_obstacles(args.obstacles)
-    planners = {name: Planner.load(name, threads=args.threads) for name in args.models}
+    try:
+        planners = {name: Planner.load(name, threads=args.threads) for name in args.models}
+    except FileNotFoundError as exc:  # an unknown name or a missing file: a user's error
+        raise ValueError(f"--models: {str(exc).removeprefix('model: ')}") from None
     cases = make_cases(args.scenario, args.cases, obstacles, "test", args.seed)
     results: dict[str, dict[str, Any]] = {}
     for name, planner in planners.items():

@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from ._checks import check_min, check_output_file
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -13,7 +15,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="evaluate planners or baselines over seeded test sets (rates, nav time, reward, CIs)",
         description=(
             "Run each MODEL over seeded test cases of the simulator (split 'test', disjoint from "
-            "the training and validation cases) and print a table per model with 95%% bootstrap "
+            "the training and validation cases) and print a table per model with 95% bootstrap "
             "intervals and a per-obstacle-count breakdown. Planners run through cdplan.runtime "
             "(the ONNX graph a robot embeds). Episodes run in parallel worker processes over "
             "chunks of cases; results do not depend on --jobs. Needs the [eval] extra."
@@ -144,20 +146,17 @@ def _csv_rows(results: dict[str, Any]) -> list[list[Any]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.cases < 1:
-        raise ValueError(f"--cases: expected >= 1, got {args.cases}")
-    if args.seed < 0:
-        raise ValueError(f"--seed: expected >= 0, got {args.seed}")
-    if args.jobs is not None and args.jobs < 1:
-        raise ValueError(f"--jobs: expected >= 1, got {args.jobs}")
-    if args.bootstrap < 1:
-        raise ValueError(f"--bootstrap: expected >= 1, got {args.bootstrap}")
+    check_min(args.cases, 1, flag="--cases")
+    check_min(args.seed, 0, flag="--seed")
+    check_min(args.jobs, 1, flag="--jobs")
+    check_min(args.bootstrap, 1, flag="--bootstrap")
+    check_min(args.attack_seed, 0, flag="--attack-seed")
+    check_output_file(args.json, flag="--json")
+    check_output_file(args.csv, flag="--csv")
     from cdplan.eval.testsets import parse_attack, parse_obstacles
 
     obstacle_sets = parse_obstacles(args.obstacles)
     attack = parse_attack(args.attack)
-    if args.attack_seed is not None and args.attack_seed < 0:
-        raise ValueError(f"--attack-seed: expected >= 0, got {args.attack_seed}")
 
     from rich.console import Console
     from rich.table import Table

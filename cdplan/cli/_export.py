@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 from typing import Any
+
+from ._checks import check_min, check_output_file
 
 
 def register(subparsers: Any) -> None:
@@ -93,14 +96,38 @@ def _print_report(report: dict[str, Any]) -> None:
     Console().print(t)
 
 
+def _check_args(args: argparse.Namespace) -> None:
+    """Every argument error before torch is imported (that alone takes seconds)."""
+    check_min(args.samples, 1, flag="--samples")
+    check_min(args.opset, 17, flag="--opset")
+    check_min(args.fixed_obstacles, 1, flag="--fixed-obstacles")
+    if not Path(args.source).exists():
+        raise ValueError(f"RUN_OR_CHECKPOINT: no such file or directory {args.source!r}")
+    check_output_file(args.output, flag="-o/--output")
+    check_output_file(args.json, flag="--json")
+
+
 def run(args: argparse.Namespace) -> int:
+    _check_args(args)
     from rich.console import Console
 
-    from exporters._onnx import atomic_write_bytes
-    from exporters._pipeline import export_run
+    from cdplan._progress import progress_bar
 
     console = Console(stderr=True)
-    with console.status("exporting") as status:
+    # One stage line per step on stderr and, on a terminal, an elapsed-time bar while a stage
+    # runs (erased when done); in logs only the stage lines. stdout keeps only the report.
+    with progress_bar(console=console, transient=True, disable=not console.is_terminal) as bar:
+        task = bar.add_task("importing torch and the exporter", total=None)
+
+        def stage(msg: str) -> None:
+            bar.console.print(f"cdplan export: {msg}", highlight=False)
+            bar.update(task, description=msg)
+
+        stage("importing torch and the exporter")
+
+        from exporters._onnx import atomic_write_bytes
+        from exporters._pipeline import export_run
+
         report = export_run(
             args.source,
             args.output,
@@ -109,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
             samples=args.samples,
             seed=args.seed,
             opset=args.opset,
-            log=lambda msg: status.update(msg),
+            log=stage,
         )
     _print_report(report)
     if args.json:

@@ -284,6 +284,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ._checks import check_output_file
+
+    check_output_file(args.json, flag="--json")
+    check_output_file(args.trajectory, flag="--trajectory")
     import sys
     from typing import Any
 

@@ -186,6 +186,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ._checks import check_output_file
+
+    check_output_file(args.record, flag="--record")
     import signal
     import sys
 

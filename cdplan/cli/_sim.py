@@ -10,6 +10,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ._checks import check_min, check_output_file
+
 
 def parse_obstacles(text: str) -> int | tuple[int, int]:
     """``"5"`` -> 5, ``"1-10"`` -> (1, 10); raises ValueError otherwise."""
@@ -69,11 +71,10 @@ def write_json_atomic(path: Path, data: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_output_file(args.json, flag="--json")
     obstacles = parse_obstacles(args.obstacles)
-    if args.cases < 1:
-        raise ValueError(f"--cases: expected >= 1, got {args.cases}")
-    if args.seed < 0:
-        raise ValueError(f"--seed: expected >= 0, got {args.seed}")
+    check_min(args.cases, 1, flag="--cases")
+    check_min(args.seed, 0, flag="--seed")
 
     from rich.console import Console
     from rich.table import Table

@@ -99,6 +99,8 @@ def resolve_model(text: str) -> ModelRef:
                     f"`cdplan export {name} -o {path / RUN_ONNX_NAME}`)"
                 )
             path = path / RUN_ONNX_NAME
+        elif path.suffix == ".onnx" and not path.exists():
+            raise ValueError(f"model: no such file {name!r}")
         elif not path.is_file():
             raise ValueError(
                 f"model: expected a bundled name {sorted(BUNDLED_MODELS)}, a baseline "

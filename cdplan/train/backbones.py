@@ -25,9 +25,9 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .config import BACKBONES as BACKBONES
 from .features import ROBOT_FEATURE_DIM, ROW_FEATURE_DIM
 
-BACKBONES = ("lstm-rl", "sarl", "crit-lstm")
 LSTM_HIDDEN = 50
 VALUE_DIMS = (150, 100, 100, 1)
 SARL_MLP1 = (150, 100)

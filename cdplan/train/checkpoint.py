@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -66,6 +67,31 @@ def model_payload(module: DecisionModule, train_config: dict[str, Any] | None) -
     }
 
 
+def load_payload(path: str | os.PathLike[str], *, what: str = "path") -> dict[str, Any]:
+    """The dict a cdplan ``checkpoint.pt`` or ``model.pt`` holds, its format checked.
+
+    A truncated file or one of another format is a ``ValueError`` starting with ``what`` (the
+    field or option the path came from), not torch's ``KeyError`` / zip ``RuntimeError``.
+    """
+    p = Path(path)
+    try:
+        d = torch.load(p, map_location="cpu", weights_only=True)
+    # What torch.load raises on garbage depends on the bytes: truncated zip (RuntimeError),
+    # empty (EOFError), text (KeyError of an opcode), other pickles (UnpicklingError).
+    except (RuntimeError, EOFError, KeyError, IndexError, ValueError, pickle.UnpicklingError) as e:
+        raise ValueError(
+            f"{what}: {str(p)!r} is not a cdplan checkpoint or model file (truncated, or "
+            f"another format; torch.load failed with {type(e).__name__})"
+        ) from None
+    if not isinstance(d, dict) or d.get("format") != FORMAT_VERSION:
+        got = d.get("format") if isinstance(d, dict) else type(d).__name__
+        raise ValueError(
+            f"{what}: {str(p)!r} is not a cdplan model/checkpoint of format {FORMAT_VERSION} "
+            f"(got format {got})"
+        )
+    return d
+
+
 def load_decision_module(path: str | os.PathLike) -> DecisionModule:
     """Rebuild the trained :class:`DecisionModule` (eval mode) from a run dir or a file.
 
@@ -81,12 +107,9 @@ def load_decision_module(path: str | os.PathLike) -> DecisionModule:
             raise ValueError(f"path: no {MODEL_NAME} or {CHECKPOINT_NAME} in run directory {p}")
     if not p.is_file():
         raise ValueError(f"path: expected a run directory or a .pt file, got {str(path)!r}")
-    d = torch.load(p, map_location="cpu", weights_only=True)
-    if not isinstance(d, dict) or d.get("format") != FORMAT_VERSION or "module" not in d:
-        raise ValueError(
-            f"{p}: not a cdplan model/checkpoint of format {FORMAT_VERSION} "
-            f"(got format {d.get('format') if isinstance(d, dict) else type(d).__name__})"
-        )
+    d = load_payload(p)
+    if "module" not in d:
+        raise ValueError(f"path: {str(p)!r} holds no decision module (no 'module' entry)")
     m = d["module"]
     module = DecisionModule(
         backbone=m["backbone"], state=m["state"], dt=float(m["dt"]), gamma=float(m["gamma"])

@@ -1,9 +1,12 @@
 """Training configuration: one dataclass with documented fields, and the named presets.
 
-Every field's ``metadata["help"]`` is its documentation (units included); ``cdplan train``
-turns them into ``--help`` text. Presets: ``paper`` (N_e = 2000, section 6.1 values), ``long``
-(``paper`` continued to 4000 episodes, same exploration schedule), ``crowdnav`` (CrowdNav's
-10000-episode schedule and 3000-episode imitation), ``smoke`` (seconds, for tests and CI).
+Every field's ``metadata["help"]`` is its documentation (units included) and
+``metadata["choices"]`` its allowed values where it has a fixed set; ``cdplan train`` generates
+its options from them (:mod:`cdplan.cli._dataclass_args`). Torch-free (standard library and
+:mod:`cdplan.runtime` only), so ``cdplan train --help`` and argument errors never import torch.
+Presets: ``paper`` (N_e = 2000, section 6.1 values), ``long`` (``paper`` continued to 4000
+episodes, same exploration schedule), ``crowdnav`` (CrowdNav's 10000-episode schedule and
+3000-episode imitation), ``smoke`` (seconds, for tests and CI).
 """
 
 from __future__ import annotations
@@ -14,19 +17,29 @@ from typing import Any
 
 from cdplan.runtime import STATE_VARIANTS
 
-from .backbones import BACKBONES
+#: The value-network backbones of :mod:`cdplan.train.backbones` (kept here, torch-free).
+BACKBONES = ("lstm-rl", "sarl", "crit-lstm")
+DEMO_TARGETS = ("mc", "td", "none")
+TIMEOUT_EPISODES = ("drop", "store")
 
 
-def _f(default: Any, doc: str) -> Any:
-    return field(default=default, metadata={"help": doc})
+def _f(default: Any, doc: str, choices: tuple[str, ...] | None = None) -> Any:
+    meta: dict[str, Any] = {"help": doc}
+    if choices is not None:
+        meta["choices"] = choices
+    return field(default=default, metadata=meta)
 
 
 @dataclass(frozen=True)
 class TrainConfig:
     """Everything a training run depends on (stored verbatim in checkpoints and summary.json)."""
 
-    backbone: str = _f("lstm-rl", "value-network backbone: lstm-rl, sarl or crit-lstm")
-    state: str = _f("causal", "state variant: noncausal, causal, v1..v6 (paper Table 7)")
+    backbone: str = _f("lstm-rl", "value-network backbone", BACKBONES)
+    state: str = _f(
+        "causal",
+        "state variant: noncausal {S_t}; causal {S_t, S_t-1, v_t-1}; v1..v6 as paper Table 7",
+        tuple(STATE_VARIANTS),
+    )
     scenario: str = _f("circle-crossing", "training scenario: circle-crossing or square-crossing")
     obstacles_low: int = _f(1, "fewest obstacles in a training episode (drawn per episode)")
     obstacles_high: int = _f(10, "most obstacles in a training episode (drawn per episode)")
@@ -43,11 +56,13 @@ class TrainConfig:
         "demonstration transitions in the replay memory: mc (kept, their Monte-Carlo returns "
         "as targets, as CrowdNav), td (kept, bootstrapped like RL transitions) or none (not "
         "kept: the RL memory starts empty)",
+        DEMO_TARGETS,
     )
     timeout_episodes: str = _f(
         "drop",
         "timed-out RL episodes: drop (Algorithm 1 line 19 stores only collided or reached "
         "episodes) or store (kept, their last transition bootstrapped, not terminal)",
+        TIMEOUT_EPISODES,
     )
     rl_episodes: int = _f(2000, "RL episodes N_e")
     rl_lr: float = _f(0.001, "RL learning rate (SGD)")
@@ -71,11 +86,11 @@ class TrainConfig:
             raise ValueError(f"backbone: expected one of {list(BACKBONES)}, got {self.backbone!r}")
         if self.state not in STATE_VARIANTS:
             raise ValueError(f"state: expected one of {sorted(STATE_VARIANTS)}, got {self.state!r}")
-        if self.demo_targets not in ("mc", "td", "none"):
+        if self.demo_targets not in DEMO_TARGETS:
             raise ValueError(
                 f"demo_targets: expected 'mc', 'td' or 'none', got {self.demo_targets!r}"
             )
-        if self.timeout_episodes not in ("drop", "store"):
+        if self.timeout_episodes not in TIMEOUT_EPISODES:
             raise ValueError(
                 f"timeout_episodes: expected 'drop' or 'store', got {self.timeout_episodes!r}"
             )

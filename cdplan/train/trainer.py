@@ -41,6 +41,7 @@ from .checkpoint import (
     atomic_torch_save,
     atomic_write_json,
     atomic_write_text,
+    load_payload,
     model_payload,
 )
 from .config import TrainConfig
@@ -401,14 +402,6 @@ def _progress(enabled: bool):
     return progress_bar()
 
 
-def _load_checkpoint(path: Path) -> dict[str, Any]:
-    """A training checkpoint (tensors and plain values only), its format checked."""
-    saved = torch.load(path, map_location="cpu", weights_only=True)
-    if saved.get("format") != FORMAT_VERSION:
-        raise ValueError(f"{path}: checkpoint format {saved.get('format')} unsupported")
-    return saved
-
-
 def extend(src_dir: str | Path, out_dir: str | Path, rl_episodes: int) -> TrainConfig:
     """Start ``out_dir`` from the finished run in ``src_dir``, to be continued to ``rl_episodes``.
 
@@ -421,7 +414,7 @@ def extend(src_dir: str | Path, out_dir: str | Path, rl_episodes: int) -> TrainC
     ckpt_path = src / CHECKPOINT_NAME
     if not ckpt_path.is_file():
         raise ValueError(f"extend: no {CHECKPOINT_NAME} in run directory {src}")
-    saved = _load_checkpoint(ckpt_path)
+    saved = load_payload(ckpt_path, what="extend")
     cfg = TrainConfig.from_dict(saved["config"])
     if saved["episode"] != cfg.rl_episodes or not (src / SUMMARY_NAME).is_file():
         raise ValueError(
@@ -456,7 +449,7 @@ def train(
     ckpt_path = out / CHECKPOINT_NAME
     saved = None
     if resume and ckpt_path.is_file():
-        saved = _load_checkpoint(ckpt_path)
+        saved = load_payload(ckpt_path, what="resume")
         stored = TrainConfig.from_dict(saved["config"])
         if stored != config:
             diff = sorted(k for k, v in stored.to_dict().items() if config.to_dict()[k] != v)

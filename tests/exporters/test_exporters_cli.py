@@ -64,4 +64,7 @@ def test_cdplan_export_errors(tmp_path, capsys):
     assert main(["export", str(tmp_path), "-o", str(tmp_path / "m.onnx")]) == 2
     assert "no model.pt or checkpoint.pt in run directory" in capsys.readouterr().err
     assert main(["export", str(tmp_path / "nope.pt"), "-o", str(tmp_path / "m.onnx")]) == 2
-    assert "expected a run directory or a .pt file" in capsys.readouterr().err
+    assert capsys.readouterr().err == (
+        "cdplan export: error: RUN_OR_CHECKPOINT: no such file or directory "
+        f"{str(tmp_path / 'nope.pt')!r}\n"
+    )

@@ -4,34 +4,35 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 
 import pytest
 
 from cdplan.cli import build_parser, main
-from cdplan.cli._train import _FIELDS
-from cdplan.train import TrainConfig
+from cdplan.train import PRESETS, TrainConfig
 
 
-def test_every_config_field_is_an_option_with_its_help():
-    fields = {f.name: f for f in dataclasses.fields(TrainConfig)}
-    listed = {name: (typ, doc) for name, typ, doc in _FIELDS}
-    assert set(listed) | {"backbone", "state", "seed"} == set(fields)
-    for name, (typ, doc) in listed.items():
-        assert doc == fields[name].metadata["help"], name
-        assert typ is type(fields[name].default), name
+def _train_parser():
+    return build_parser()._subparsers._group_actions[0].choices["train"]
 
 
-def test_choices_mirror_the_library():
-    from cdplan.runtime import STATE_VARIANTS
-    from cdplan.train import PRESETS
-    from cdplan.train.backbones import BACKBONES
-
-    actions = {
-        a.dest: a for a in build_parser()._subparsers._group_actions[0].choices["train"]._actions
-    }
+def test_every_config_field_is_a_generated_option():
+    actions = {a.dest: a for a in _train_parser()._actions}
+    for f in dataclasses.fields(TrainConfig):
+        action = actions[f.name]
+        assert action.option_strings == ["--" + f.name.replace("_", "-")]
+        assert action.help.startswith(f.metadata["help"].replace("%", "%%")), f.name
+        if "choices" in f.metadata:
+            assert list(action.choices) == list(f.metadata["choices"]), f.name
     assert list(actions["preset"].choices) == list(PRESETS)
-    assert set(actions["backbone"].choices) == set(BACKBONES)
-    assert set(actions["state"].choices) == set(STATE_VARIANTS)
+
+
+def test_unset_options_take_the_preset_value_and_given_ones_override():
+    from cdplan.cli._train import _options
+
+    args = _train_parser().parse_args(["--out", "r", "--preset", "smoke", "--rl-episodes", "5"])
+    cfg = _options().build(args, base=PRESETS[args.preset])
+    assert cfg == TrainConfig(**{**PRESETS["smoke"], "rl_episodes": 5})
 
 
 def test_help_explains_the_options(capsys):
@@ -63,4 +64,28 @@ def test_smoke_run_and_refusal_to_overwrite(tmp_path, capsys):
 def test_bad_override_is_a_clear_error(tmp_path, capsys):
     args = ["train", "--preset", "smoke", "--out", str(tmp_path / "r"), "--obstacles-low", "4"]
     assert main([*args, "--obstacles-high", "2"]) == 2
-    assert "obstacles: expected 0 <= obstacles_low <= obstacles_high" in capsys.readouterr().err
+    assert capsys.readouterr().err == (
+        "cdplan train: error: obstacles: expected 0 <= obstacles_low <= obstacles_high, got 4..2\n"
+    )
+
+
+def test_resume_on_a_truncated_checkpoint_is_a_clear_error(tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "checkpoint.pt").write_bytes(b"PK\x03\x04 truncated zip")
+    argv = ["train", "--preset", "smoke", "--out", str(out), "--resume", "--no-progress"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f"cdplan train: error: resume: {str(out / 'checkpoint.pt')!r} is not a cdplan checkpoint "
+        "or model file (truncated, or another format; torch.load failed with RuntimeError)\n"
+    )
+
+
+def test_load_payload_names_the_file_and_field(tmp_path):
+    from cdplan.train.checkpoint import load_payload
+
+    path = tmp_path / "notes.pt"
+    path.write_text("not a checkpoint\n" * 10)
+    with pytest.raises(ValueError, match=re.escape(f"source: {str(path)!r} is not a cdplan")):
+        load_payload(path, what="source")
