@@ -14,6 +14,8 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 #: Executable names tried in order.
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome")
 
@@ -40,8 +42,10 @@ def screenshot(
 
     ``budget_ms`` is Chromium's virtual-time budget (how long the page runs before the
     capture). Headless Chromium occasionally never finishes its virtual-time budget on a
-    WebGL page; each of ``attempts`` tries gets ``timeout_s`` and a fresh profile. Raises
-    ``RuntimeError`` when Chromium is missing or no try writes an image.
+    WebGL page, and once wrote an all-white page; each of ``attempts`` tries gets ``timeout_s``
+    and a fresh profile, and a try counts as failed when it hangs, writes no image or writes a
+    blank one (:func:`is_blank`). Raises ``RuntimeError`` when Chromium is missing or no try
+    writes a non-blank image.
     """
     exe = find_chromium()
     if exe is None:
@@ -51,7 +55,7 @@ def screenshot(
     out = Path(out_png).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     for _ in range(attempts - 1):
-        with contextlib.suppress(RuntimeError):  # hung or imageless: retry, fresh profile
+        with contextlib.suppress(RuntimeError):  # hung, imageless or blank: retry, fresh profile
             return _screenshot_once(exe, url, out, size, budget_ms, timeout_s)
     return _screenshot_once(exe, url, out, size, budget_ms, timeout_s)
 
@@ -97,4 +101,25 @@ def _screenshot_once(
         raise RuntimeError(f"screenshot: Chromium did not finish in {timeout_s} s: {tail}")
     if not out.is_file():
         raise RuntimeError(f"screenshot: Chromium wrote no image (exit {code}): {tail}")
+    import imageio.v3 as iio  # a viser dependency; lazy so that find_chromium stays light
+
+    if is_blank(iio.imread(out)):
+        out.unlink()  # not left behind for a caller to mistake for a capture
+        raise RuntimeError(f"screenshot: Chromium wrote a blank (one-colour) image: {tail}")
     return out
+
+
+def is_blank(image: np.ndarray, *, tolerance: int = 8) -> bool:
+    """Whether ``image`` is one colour: every channel spans at most ``tolerance`` levels.
+
+    ``image`` is ``(height, width)`` or ``(height, width, channels)`` with 8-bit levels; an
+    alpha channel (the fourth) is ignored. A page that rendered nothing (all white, all black)
+    is blank; the viewer's page has a scene and a control panel, hundreds of levels apart.
+    """
+    a = np.asarray(image)
+    if a.ndim not in (2, 3) or a.size == 0:
+        raise ValueError(f"image: expected a non-empty (h, w) or (h, w, c) array, got {a.shape}")
+    if a.ndim == 3:
+        a = a[..., :3]
+    pixels = a.reshape(a.shape[0] * a.shape[1], -1).astype(np.int64)
+    return bool((pixels.max(axis=0) - pixels.min(axis=0) <= tolerance).all())

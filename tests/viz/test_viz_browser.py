@@ -2,21 +2,33 @@
 
 from __future__ import annotations
 
+import os
+import re
+import sys
+
 import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from cdplan.viz import CaseSpec
+from cdplan.viz import CaseSpec, _browser
 from cdplan.viz._app import ViewerApp
-from cdplan.viz._browser import find_chromium, screenshot
-
-pytestmark = [
-    pytest.mark.slow,
-    pytest.mark.skipif(find_chromium() is None, reason="chromium is not on PATH"),
-]
+from cdplan.viz._browser import find_chromium, is_blank, screenshot
 
 
-def test_chromium_renders_scene_and_gui(server, tmp_path):
+@pytest.fixture
+def chromium() -> str:
+    """Chromium's path; the test skips without one, except under CI (``CI`` set), where it fails:
+    CI installs Chromium, so a missing one is a broken setup, not a reason to skip."""
+    exe = find_chromium()
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"chromium is not on PATH and CI={os.environ['CI']!r}: CI must run this")
+        pytest.skip("chromium is not on PATH")
+    return exe
+
+
+@pytest.mark.slow
+def test_chromium_renders_scene_and_gui(chromium, server, tmp_path):
     app = ViewerApp(
         server=server, spec=CaseSpec(obstacles=10, seed=2), planners=["orca", "straight"]
     )
@@ -34,3 +46,58 @@ def test_chromium_renders_scene_and_gui(server, tmp_path):
     panel = img[:, 900:]
     blue = (panel[..., 2] > 180) & (panel[..., 0] < 80)
     assert blue.sum() > 500
+
+
+def test_is_blank():
+    white = np.full((4, 6, 3), 255, np.uint8)
+    assert is_blank(white)
+    assert is_blank(np.zeros((4, 6), np.uint8))  # grey-scale
+    nearly = white.copy()
+    nearly[0, 0] = 247  # 8 levels off: still one colour
+    assert is_blank(nearly)
+    nearly[0, 0, 2] = 246
+    assert not is_blank(nearly)
+    rgba = np.concatenate([white, np.arange(24, dtype=np.uint8).reshape(4, 6, 1)], axis=2)
+    assert is_blank(rgba)  # alpha is ignored
+    with pytest.raises(
+        ValueError,
+        match=re.escape("image: expected a non-empty (h, w) or (h, w, c) array, got (0, 3, 3)"),
+    ):
+        is_blank(np.zeros((0, 3, 3)))
+
+
+FAKE_CHROMIUM = """#!{python}
+# Writes its --screenshot: first an all-white image, then a varied one.
+import pathlib, sys
+import imageio.v3 as iio
+import numpy as np
+out = next(a.split("=", 1)[1] for a in sys.argv if a.startswith("--screenshot="))
+count = pathlib.Path({count!r})
+n = int(count.read_text()) if count.exists() else 0
+count.write_text(str(n + 1))
+img = np.full((8, 8, 3), 255, np.uint8) if n == 0 else np.arange(192, dtype=np.uint8)
+iio.imwrite(out, img.reshape(8, 8, 3))
+"""
+
+
+@pytest.fixture
+def fake_chromium(tmp_path, monkeypatch):
+    """A stand-in Chromium whose first screenshot is all white; returns its call counter."""
+    count = tmp_path / "calls"
+    exe = tmp_path / "fake-chromium"
+    exe.write_text(FAKE_CHROMIUM.format(python=sys.executable, count=str(count)))
+    exe.chmod(0o755)
+    monkeypatch.setattr(_browser, "find_chromium", lambda: str(exe))
+    return count
+
+
+def test_blank_screenshot_is_retried(fake_chromium, tmp_path):
+    png = screenshot("about:blank", tmp_path / "page.png", timeout_s=60, attempts=2)
+    assert fake_chromium.read_text() == "2"
+    assert not is_blank(iio.imread(png))
+
+
+def test_blank_screenshot_fails_when_out_of_attempts(fake_chromium, tmp_path):
+    with pytest.raises(RuntimeError, match=re.escape("Chromium wrote a blank (one-colour) image")):
+        screenshot("about:blank", tmp_path / "page.png", timeout_s=60, attempts=1)
+    assert not (tmp_path / "page.png").exists()
