@@ -1,33 +1,12 @@
-"""Planner graphs for the runtime tests: untrained decision modules exported once per session.
-
-Exporting needs torch (the ``[train]`` extra); the runtime under test never imports it.
-"""
+"""Observation helpers for the runtime tests (``model_dir``, the planner graphs, is in
+``tests/conftest.py``: the runtime tests need only numpy + onnxruntime)."""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cdplan.runtime import Observation
-
-
-@pytest.fixture(scope="session")
-def model_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    torch = pytest.importorskip("torch")
-    from cdplan.train import DecisionModule
-    from exporters import export_onnx
-
-    out = tmp_path_factory.mktemp("planner-models")
-    for state in ("causal", "v5", "v6"):
-        torch.manual_seed(0)
-        export_onnx(DecisionModule(backbone="lstm-rl", state=state), out / f"{state}.onnx")
-    torch.manual_seed(0)
-    export_onnx(
-        DecisionModule(backbone="lstm-rl", state="causal"), out / "fixed8.onnx", fixed_obstacles=8
-    )
-    return out
 
 
 def random_obs(rng: np.random.Generator, n: int) -> Observation:

@@ -17,11 +17,11 @@ from cdplan.viz._browser import find_chromium, is_blank, screenshot
 
 @pytest.fixture
 def chromium() -> str:
-    """Chromium's path; the test skips without one, except under CI (``CI`` set), where it fails:
+    """Chromium's path; the test skips without one, except under CI (``CI=true``), where it fails:
     CI installs Chromium, so a missing one is a broken setup, not a reason to skip."""
     exe = find_chromium()
     if exe is None:
-        if os.environ.get("CI"):
+        if os.environ.get("CI", "").lower() not in ("", "0", "false"):
             pytest.fail(f"chromium is not on PATH and CI={os.environ['CI']!r}: CI must run this")
         pytest.skip("chromium is not on PATH")
     return exe

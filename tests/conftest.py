@@ -1,0 +1,20 @@
+"""Fixtures shared by every test layer."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+MODELS_DIR = Path(__file__).resolve().parent / "models"
+
+
+@pytest.fixture(scope="session")
+def model_dir() -> Path:
+    """Committed planner graphs: ``causal``, ``v5``, ``v6`` and ``fixed8`` (causal, 8 rows).
+
+    Untrained LSTM-RL decision modules, torch seed 0, committed so that the runtime tests run
+    in a base install (no torch to export them); tests/exporters/test_exporters_test_models.py
+    checks that they equal fresh exports and regenerates them.
+    """
+    return MODELS_DIR
