@@ -33,6 +33,7 @@ V_PREF = 1.0  # m/s
 
 
 def main(model: str | None = None) -> int:
+    """Run the control loop with ``model`` (None: the bundled causal planner); exit code."""
     planner = Planner.load(model)  # None: the bundled causal planner "cd-lstm-rl"
     print(f"loaded {planner!r}")
 

@@ -23,6 +23,7 @@ from pathlib import Path
 
 
 def main(out_dir: str | None = None) -> int:
+    """Train, export and test into ``out_dir`` (None: a temporary folder); exit code."""
     from cdplan import Planner
     from cdplan.sim import PlannerPolicy, make_cases, run_episodes, summarize
     from cdplan.train import load_decision_module, preset, train

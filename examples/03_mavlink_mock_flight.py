@@ -26,6 +26,7 @@ from cdplan.bridges.mavlink import (
 
 
 def main() -> int:
+    """Fly the mock flight the command line asks for; the flight report's exit code."""
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
