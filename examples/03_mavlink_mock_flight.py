@@ -42,6 +42,8 @@ def main() -> int:
     # Listen on a free port first, then tell the mock where to send (no port races).
     link = open_link(parse_connection("udpin:127.0.0.1:0"), source_system=255, source_component=191)
     port = bound_port(link)
+    if port is None:  # a udpin link is always bound; this says so if that ever changes
+        raise RuntimeError("udpin:127.0.0.1:0: the link's socket is not bound to a port")
     config = BridgeConfig(
         connection=f"udpin:127.0.0.1:{port}",
         start_world=(0.0, -4.0),

@@ -28,7 +28,7 @@ PLANNERS = ["cd-lstm-rl", "lstm-rl"]  # causal first (red), non-causal as the gh
 
 def main() -> int:
     """Serve the viewer on the case the command line asks for until Ctrl-C; exit code."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n", 1)[0])
     ap.add_argument("--scenario", default="circle-crossing", help="circle- or square-crossing")
     ap.add_argument("--obstacles", type=int, default=10, help="obstacle count (default 10)")
     ap.add_argument("--seed", type=int, default=0, help="case-set seed (default 0)")

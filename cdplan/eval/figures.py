@@ -35,7 +35,9 @@ def record_trajectory(model: ModelRef, tset: TestSet) -> dict[str, Any]:
 
     def on_step(obs: Any, action: Any, reward: float, info: Any) -> None:
         robot.append([float(v) for v in base.robot_pos])
-        obstacles.append(base.crowd.positions.tolist())
+        crowd = base.crowd
+        assert crowd is not None  # on_step runs after reset, which builds the crowd
+        obstacles.append(crowd.positions.tolist())
 
     rec = run_episode(env, model.load(), case, case_index=tset.start, on_step=on_step)
     env.close()

@@ -118,7 +118,7 @@ def aggregate(per_seed: Sequence[dict[str, Any]]) -> dict[str, Any]:
         kind = "percentile bootstrap over cases (one training seed)"
     return {
         "mean": mean,
-        "ci95": {k: None if ci.get(k) is None else list(ci[k]) for k in AGG_METRICS},
+        "ci95": {k: None if (c := ci.get(k)) is None else list(c) for k in AGG_METRICS},
         "ci_kind": kind,
         "seeds": [s["seed"] for s in per_seed],
         "cases": per_seed[0]["summary"]["cases"],

@@ -211,8 +211,9 @@ def levene_ttest(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         lev = stats.levene(x, y, center=center)
-        student = stats.ttest_ind(x, y, equal_var=True)
-        welch = stats.ttest_ind(x, y, equal_var=False)
+        # Any: scipy builds TtestResult's fields at run time, so checkers cannot see them.
+        student: Any = stats.ttest_ind(x, y, equal_var=True)
+        welch: Any = stats.ttest_ind(x, y, equal_var=False)
     lev_p = _p(float(lev.pvalue))
     equal_var = lev_p is None or lev_p >= alpha
     chosen = student if equal_var else welch

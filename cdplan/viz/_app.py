@@ -172,7 +172,10 @@ class ViewerApp:
         actions = {"Play": self.play, "Pause": self.pause, "Step": self.step, "Reset": self.reset}
         g["controls"].on_click(lambda event: actions[event.target.value]())
         g["new"].on_click(lambda _: self.new_episode_from_gui())
-        g["record"].on_click(lambda _: self.save_recording(g["record_path"].value))
+
+        @g["record"].on_click
+        def _save_recording(_: Any) -> None:  # a handler returns None (this returns the paths)
+            self.save_recording(g["record_path"].value)
 
         @g["speed"].on_update
         def _(event: Any) -> None:
