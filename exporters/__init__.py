@@ -5,8 +5,9 @@ spec in its metadata; ``verify_parity`` checks it against torch on simulator and
 ``quantize_int8`` makes the int8 variant. ``cdplan export`` runs all of it.
 """
 
+from cdplan.files import sha256_file as sha256_file
+
 from ._onnx import export_onnx as export_onnx
-from ._onnx import sha256_file as sha256_file
 from ._parity import ParityReport as ParityReport
 from ._parity import compare as compare
 from ._parity import onnx_runner as onnx_runner

@@ -8,46 +8,20 @@ the :class:`cdplan.runtime.ModelSpec` JSON. Nothing of the decision is re-implem
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import io
 import os
-import tempfile
 import warnings
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 from cdplan._version import __version__
+from cdplan.files import atomic_write, sha256_file
 from cdplan.runtime._model_spec import METADATA_KEY, OUTPUT_NAMES, ModelSpec, graph_input_names
 from cdplan.runtime._spec import StateSpec
 
 #: Shapes of the example inputs used for tracing; not 0/1 so nothing gets specialised on them.
 _TRACE_BATCH = 2
 _TRACE_ROWS = 3
-
-
-def sha256_file(path: str | os.PathLike[str]) -> str:
-    """Hex sha256 of a file (checkpoint provenance, model cards)."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temp file in the same folder and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; models and reports are meant to be shared
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def module_spec(module: Any) -> tuple[str, str, StateSpec, float, float]:
@@ -246,5 +220,5 @@ def export_onnx(
     )
     set_spec_metadata(model, spec)
     onnx.checker.check_model(model, full_check=True)
-    atomic_write_bytes(path, model.SerializeToString())
+    atomic_write(path, model.SerializeToString())
     return spec

@@ -10,7 +10,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ._onnx import export_onnx, sha256_file
+from cdplan.files import sha256_file
+
+from ._onnx import export_onnx
 from ._parity import compare, onnx_runner, verify_parity
 from ._quantize import quantize_int8
 from ._samples import Sample, random_samples, sim_samples

@@ -16,9 +16,10 @@ import os
 import tempfile
 from pathlib import Path
 
+from cdplan.files import atomic_write
 from cdplan.runtime._model_spec import METADATA_KEY, ModelSpec
 
-from ._onnx import atomic_write_bytes, set_spec_metadata
+from ._onnx import set_spec_metadata
 
 QUANTIZATION_INT8 = "int8-dynamic"
 
@@ -56,5 +57,5 @@ def quantize_int8(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> M
     qmodel.producer_version = model.producer_version
     qmodel.doc_string = model.doc_string + " (int8 dynamic quantization)"
     onnx.checker.check_model(qmodel)
-    atomic_write_bytes(dst, qmodel.SerializeToString())
+    atomic_write(dst, qmodel.SerializeToString())
     return spec

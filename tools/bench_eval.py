@@ -53,9 +53,9 @@ def main() -> int:
     out["speedup"] = out["wall_s_median"]["1"] / out["wall_s_median"][str(args.jobs)]
     print(json.dumps(out, indent=2))
     if args.json:
-        from cdplan.eval.io import write_json_atomic
+        from cdplan.files import atomic_write_json
 
-        write_json_atomic(args.json, out)
+        atomic_write_json(args.json, out)
     return 0
 
 

@@ -287,7 +287,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{ten['x_eager']:.1f}x torch eager"
     )
     if args.json:
-        from exporters._onnx import atomic_write_bytes
+        from cdplan.files import atomic_write
 
         result = {
             "model": str(model),
@@ -297,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
             "step_batch": batch_rows,
             "lstm_floor": floor_rows,
         }
-        atomic_write_bytes(args.json, (json.dumps(result, indent=2) + "\n").encode())
+        atomic_write(args.json, json.dumps(result, indent=2) + "\n")
     tmp.cleanup()
     return 0
 

@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cdplan.eval.io import write_csv_atomic, write_json_atomic
+from cdplan.eval.io import write_csv_atomic
 from cdplan.eval.stats import paired_difference
+from cdplan.files import atomic_write_json
 
 STATES = ("noncausal", "causal")
 SEEDS = (0, 1, 2)
@@ -63,7 +64,7 @@ def main() -> None:
     for st in STATES:
         rates = [out["runs"][f"{st}-s{s}"]["success_rate"] for s in SEEDS]
         out[f"mean_success_{st}"] = round(float(np.mean(rates)), 4)
-    write_json_atomic(Path(args.out) / "summary.json", out, indent=1)
+    atomic_write_json(Path(args.out) / "summary.json", out, indent=1)
     write_csv_atomic(Path(args.out) / "episodes.csv.gz", COLUMNS, rows)
     print(json.dumps({k: v for k, v in out.items() if k.startswith(("mean", "paired"))}))
 

@@ -63,10 +63,11 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
+    from cdplan.files import atomic_write_json
     from cdplan.runtime import Planner
     from cdplan.sim import PlannerPolicy, make_cases, run_episodes, summarize
 
-    from ._sim import parse_obstacles, write_json_atomic
+    from ._sim import parse_obstacles
 
     obstacles = parse_obstacles(args.obstacles)
     planners = {name: Planner.load(name, threads=args.threads) for name in args.models}
@@ -118,5 +119,5 @@ def run(args: argparse.Namespace) -> int:
             "split": "test",
             "seed": args.seed,
         }
-        write_json_atomic(args.json, {"settings": settings, "planners": results})
+        atomic_write_json(args.json, {"settings": settings, "planners": results})
     return 0

@@ -163,10 +163,11 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     from cdplan.eval.evaluate import evaluate
-    from cdplan.eval.io import write_csv_atomic, write_json_atomic
+    from cdplan.eval.io import write_csv_atomic
     from cdplan.eval.models import resolve_models
     from cdplan.eval.runner import EpisodeCache
     from cdplan.eval.testsets import sets_for
+    from cdplan.files import atomic_write_json
 
     models = resolve_models(args.models)
     sets = sets_for(
@@ -226,7 +227,7 @@ def run(args: argparse.Namespace) -> int:
             console.print(b)
     console.print(f"wall time {results['wall_time_s']:.1f} s ({results['settings']['jobs']} jobs)")
     if args.json is not None:
-        write_json_atomic(args.json, results)
+        atomic_write_json(args.json, results)
         console.print(f"wrote {args.json}")
     if args.csv is not None:
         write_csv_atomic(args.csv, CSV_HEADER, _csv_rows(results))

@@ -96,7 +96,7 @@ def _print_report(report: dict[str, Any]) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from exporters._onnx import atomic_write_bytes
+    from cdplan.files import atomic_write
     from exporters._pipeline import export_run
 
     console = Console(stderr=True)
@@ -113,5 +113,5 @@ def run(args: argparse.Namespace) -> int:
         )
     _print_report(report)
     if args.json:
-        atomic_write_bytes(args.json, (json.dumps(report, indent=2) + "\n").encode())
+        atomic_write(args.json, json.dumps(report, indent=2) + "\n")
     return 0 if report["ok"] else 1

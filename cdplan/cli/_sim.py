@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import tempfile
 import time
 from pathlib import Path
-from typing import Any
+
+from cdplan.files import atomic_write_json
 
 
 def parse_obstacles(text: str) -> int | tuple[int, int]:
@@ -50,22 +48,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--json", type=Path, default=None, help="write results (and episodes) here")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def write_json_atomic(path: Path, data: Any) -> None:
-    """Write ``data`` as JSON to ``path`` via a temporary file and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2, allow_nan=False)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def run(args: argparse.Namespace) -> int:
@@ -136,6 +118,6 @@ def run(args: argparse.Namespace) -> int:
         out["settings"] = settings
         out["wall_time_s"] = wall
         out["episodes"] = [r.to_dict() for r in records]
-        write_json_atomic(args.json, out)
+        atomic_write_json(args.json, out)
         console.print(f"wrote {args.json}")
     return 0

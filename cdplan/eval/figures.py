@@ -14,7 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .io import write_bytes_atomic
+from cdplan.files import atomic_write
+
 from .models import ModelRef
 from .testsets import TestSet
 
@@ -25,7 +26,7 @@ def record_trajectory(model: ModelRef, tset: TestSet) -> dict[str, Any]:
     Returns ``robot`` [[x, y]] (T + 1 positions, world frame, m), ``obstacles`` [T + 1][n][2],
     ``obstacle_radii``, ``robot_radius``, ``goal``, ``outcome``, ``time`` (s), ``dt``, ``case``.
     """
-    from cdplan.sim import CrowdNavEnv, PositionAttack, run_episode
+    from cdplan.sim import CrowdNavEnv, PositionAttack, attack_episode_seed, run_episode
 
     case = tset.make_cases()[0]
     base = CrowdNavEnv(**tset.env_kwargs())
@@ -37,7 +38,10 @@ def record_trajectory(model: ModelRef, tset: TestSet) -> dict[str, Any]:
         robot.append([float(v) for v in base.robot_pos])
         obstacles.append(base.crowd.positions.tolist())
 
-    rec = run_episode(env, model.load(), case, case_index=tset.start, on_step=on_step)
+    seed = (
+        None if tset.attack is None else attack_episode_seed(tset.episode_attack_seed, tset.start)
+    )
+    rec = run_episode(env, model.load(), case, case_index=tset.start, seed=seed, on_step=on_step)
     env.close()
     return {
         "robot": robot,
@@ -66,7 +70,7 @@ def _save(fig: Any, path: Path) -> Path:
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
-    return write_bytes_atomic(path, buf.getvalue())
+    return atomic_write(path, buf.getvalue())
 
 
 def plot_fig4(

@@ -1,45 +1,16 @@
-"""Atomic file writes (temp file in the same folder + ``os.replace``) for every output."""
+"""CSV output of ``cdplan eval`` and ``cdplan reproduce``, written by :mod:`cdplan.files`."""
 
 from __future__ import annotations
 
 import csv
 import gzip
 import io
-import json
 import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-
-def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (parents created); returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        # mkstemp creates 0600; give the file the mode a plain open() would (0666 & ~umask).
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
-    return write_bytes_atomic(path, text.encode("utf-8"))
-
-
-def write_json_atomic(path: str | os.PathLike[str], data: Any, *, indent: int | None = 2) -> Path:
-    """JSON (no NaN/inf allowed: undefined values must already be None)."""
-    text = json.dumps(data, indent=indent, allow_nan=False)
-    return write_text_atomic(path, text + "\n")
+from cdplan.files import atomic_write
 
 
 def csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
@@ -58,4 +29,4 @@ def write_csv_atomic(
     text = csv_text(header, rows).encode("utf-8")
     if str(path).endswith(".gz"):
         text = gzip.compress(text, mtime=0)
-    return write_bytes_atomic(path, text)
+    return atomic_write(path, text)

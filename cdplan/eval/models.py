@@ -9,10 +9,11 @@ convention, docs/reproduction.md), or a baseline robot policy (``orca``, ``strai
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from cdplan.files import sha256_file
 
 #: Baseline robot policies of :func:`cdplan.sim.make_policy`.
 BASELINES = ("orca", "straight")
@@ -20,14 +21,6 @@ BASELINES = ("orca", "straight")
 RUN_ONNX_NAME = "model.onnx"
 #: State variants counted as the paper's non-causal model (V4 is the non-causal model).
 NONCAUSAL_STATES = ("noncausal", "v4")
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -104,7 +97,7 @@ def resolve_model(text: str) -> ModelRef:
                 f"model: expected a bundled name {sorted(BUNDLED_MODELS)}, a baseline "
                 f"{list(BASELINES)}, an .onnx file or a run directory, got {name!r}"
             )
-    return ModelRef(label=label, kind="planner", source=str(path), sha256=_sha256(path))
+    return ModelRef(label=label, kind="planner", source=str(path), sha256=sha256_file(path))
 
 
 def resolve_models(texts: list[str]) -> list[ModelRef]:

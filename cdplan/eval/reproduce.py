@@ -23,7 +23,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .io import write_csv_atomic, write_json_atomic, write_text_atomic
+from cdplan.files import atomic_write, atomic_write_json
+
+from .io import write_csv_atomic
 from .models import NONCAUSAL_STATES, ModelRef, resolve_models
 from .protocols import Protocol, get_protocol
 from .runner import EpisodeCache, default_jobs, run_jobs
@@ -296,8 +298,8 @@ def run_protocol(
     from .paper_tables import paper_numbers, render_markdown
 
     result["paper_numbers"] = paper_numbers(protocol.name)
-    write_json_atomic(out_dir / f"{name}.json", result)
-    write_text_atomic(out_dir / f"{name}.md", render_markdown(result))
+    atomic_write_json(out_dir / f"{name}.json", result)
+    atomic_write(out_dir / f"{name}.md", render_markdown(result))
     return result
 
 

@@ -5,7 +5,7 @@ them in a :class:`concurrent.futures.ProcessPoolExecutor` (``jobs`` worker proce
 which loads its own planner: one ``Planner`` per process, one thread each) or, with
 ``jobs=1``, in this process. Episode ``i`` (the case index) always runs on a fresh reset of an
 env configured by the set alone, and its attack stream is seeded by
-``SeedSequence([attack_seed, i])`` (``cdplan.sim.run_episodes``' rule): so the records do not
+``cdplan.sim.attack_episode_seed(attack_seed, i)`` (``run_episodes``' rule): so the records do not
 depend on the chunking or on ``jobs``, and equal ``run_episodes`` over the same cases.
 
 :class:`EpisodeCache` keeps records per (model file hash, test stream, simulator + runtime
@@ -27,7 +27,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .io import write_json_atomic
+from cdplan.files import atomic_write_json
+
 from .models import ModelRef
 from .testsets import TestSet
 
@@ -52,9 +53,7 @@ def _policy(model: ModelRef) -> Any:
 
 def run_chunk(model: ModelRef, tset: TestSet, start: int, stop: int) -> tuple[list[Record], float]:
     """Run cases ``[start, stop)`` of ``tset`` with ``model``; ``(records, seconds)``."""
-    import numpy as np
-
-    from cdplan.sim import CrowdNavEnv, PositionAttack, run_episode
+    from cdplan.sim import CrowdNavEnv, PositionAttack, attack_episode_seed, run_episode
 
     t0 = time.perf_counter()
     policy = _policy(model)
@@ -64,9 +63,7 @@ def run_chunk(model: ModelRef, tset: TestSet, start: int, stop: int) -> tuple[li
     out: list[Record] = []
     for k, case in enumerate(tset.make_cases(start, stop)):
         i = start + k
-        seed = None
-        if tset.attack is not None:
-            seed = int(np.random.SeedSequence([tset.episode_attack_seed, i]).generate_state(1)[0])
+        seed = None if tset.attack is None else attack_episode_seed(tset.episode_attack_seed, i)
         out.append(run_episode(env, policy, case, case_index=i, seed=seed).to_dict())
     env.close()
     return out, time.perf_counter() - t0
@@ -110,7 +107,7 @@ class EpisodeCache:
     def save(self, model: ModelRef, tset: TestSet, records: dict[int, Record]) -> None:
         rows = [records[i] for i in sorted(records)]
         data = {"model": model.cache_key, "stream": tset.stream_key(), "records": rows}
-        write_json_atomic(self._path(model, tset), data, indent=None)
+        atomic_write_json(self._path(model, tset), data, indent=None)
 
 
 def _chunks(indices: list[int], size: int) -> list[tuple[int, int]]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from .attack import Attack as Attack
 from .attack import PositionAttack as PositionAttack
+from .attack import attack_episode_seed as attack_episode_seed
 from .cases import SCENARIOS as SCENARIOS
 from .cases import SPLIT_IDS as SPLIT_IDS
 from .cases import Case as Case

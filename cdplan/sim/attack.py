@@ -18,6 +18,22 @@ import numpy as np
 _ATTACK_STREAM = 0xA77AC
 
 
+def attack_episode_seed(attack_seed: int, index: int) -> int:
+    """The ``reset(seed=...)`` of case ``index``'s episode under an attack: the first word of
+    ``SeedSequence([attack_seed, index])``.
+
+    The one rule every runner uses (``run_episodes``, ``cdplan eval``, the viewer), so an
+    attacked episode depends only on ``(attack_seed, index)``: not on chunking, worker count or
+    which tool shows it. ``index`` is the case index within its stream (``make_cases``' ``start``
+    plus the position); ``cdplan sim`` / ``cdplan eval`` use the case-set seed as
+    ``attack_seed`` unless told otherwise.
+    """
+    for name, value in (("attack_seed", attack_seed), ("index", index)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            raise ValueError(f"{name}: expected an integer >= 0, got {value!r}")
+    return int(np.random.SeedSequence([int(attack_seed), int(index)]).generate_state(1)[0])
+
+
 @dataclass(frozen=True)
 class Attack:
     """Attack strength: ``p_d`` in [0, 1] (probability per tick), ``delta`` >= 0 (m)."""

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .attack import Attack, PositionAttack
+from .attack import Attack, PositionAttack, attack_episode_seed
 from .cases import Case
 from .env import CrowdNavEnv
 from .policies import ORCAPolicy, Policy
@@ -129,8 +129,8 @@ def run_episodes(
 
     ``env_kwargs``: :class:`~cdplan.sim.env.CrowdNavEnv` options (scenario and obstacle counts
     default to the cases'). ``attack``: disturb what the policy sees (:class:`PositionAttack`);
-    episode ``i`` resets with a seed drawn from ``SeedSequence([attack_seed, i])``, so its
-    attack stream is reproducible and independent of the other episodes. ``progress``: show a
+    episode ``i`` resets with ``attack_episode_seed(attack_seed, i)``, so its attack stream is
+    reproducible and independent of the other episodes. ``progress``: show a
     rich progress bar.
     """
     cases = list(cases)
@@ -140,9 +140,7 @@ def run_episodes(
     records: list[EpisodeRecord] = []
 
     def one(i: int, case: Case) -> None:
-        seed = None
-        if attack is not None:
-            seed = int(np.random.SeedSequence([int(attack_seed), i]).generate_state(1)[0])
+        seed = None if attack is None else attack_episode_seed(attack_seed, i)
         records.append(run_episode(env, policy, case, case_index=i, seed=seed, gamma=gamma))
 
     if progress and cases:

@@ -7,13 +7,13 @@ module alone, what the exporter loads) are dicts of tensors, numbers, strings, l
 
 from __future__ import annotations
 
-import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import torch
+
+from cdplan.files import atomic_writer
 
 from .decision import DecisionModule
 
@@ -23,36 +23,11 @@ MODEL_NAME = "model.pt"
 FORMAT_VERSION = 1
 
 
-def atomic_torch_save(obj: Any, path: Path) -> None:
-    """``torch.save`` to a temp file in the same directory, then ``os.replace`` (atomic)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; run artifacts are meant to be shared
-        torch.save(obj, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_text(text: str, path: Path) -> None:
-    """Write text to a temp file next to ``path``, then ``os.replace`` (atomic)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, 0o644)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_json(obj: Any, path: Path) -> None:
-    atomic_write_text(json.dumps(obj, indent=2, sort_keys=True) + "\n", path)
+def save_torch_atomic(path: str | os.PathLike[str], obj: Any) -> Path:
+    """``torch.save(obj)`` to ``path`` atomically (:func:`cdplan.files.atomic_writer`)."""
+    with atomic_writer(path) as f:
+        torch.save(obj, f)
+    return Path(path)
 
 
 def model_payload(module: DecisionModule, train_config: dict[str, Any] | None) -> dict[str, Any]:

@@ -33,15 +33,15 @@ from typing import Any
 import numpy as np
 import torch
 
+from cdplan.files import atomic_write, atomic_write_json
+
 from .causal import CausalArrays
 from .checkpoint import (
     CHECKPOINT_NAME,
     FORMAT_VERSION,
     MODEL_NAME,
-    atomic_torch_save,
-    atomic_write_json,
-    atomic_write_text,
     model_payload,
+    save_torch_atomic,
 )
 from .config import TrainConfig
 from .decision import DecisionModule
@@ -145,7 +145,7 @@ class _Run:
         w = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
         w.writeheader()
         w.writerows(self.rows)
-        atomic_write_text(buf.getvalue(), self.out / LOG_NAME)
+        atomic_write(self.out / LOG_NAME, buf.getvalue())
 
     def cases(self, start: int, n: int) -> list:
         from cdplan.sim import make_cases
@@ -198,7 +198,7 @@ class _Run:
         self.rows = [dict(r) for r in d["rows"]]
 
     def checkpoint(self) -> None:
-        atomic_torch_save(self.state_dict(), self.out / CHECKPOINT_NAME)
+        save_torch_atomic(self.out / CHECKPOINT_NAME, self.state_dict())
 
     # -- optimisation ----------------------------------------------------------------------------
     def sgd_step(self, prep: dict[str, torch.Tensor], target: torch.Tensor, optimizer) -> float:
@@ -433,7 +433,7 @@ def extend(src_dir: str | Path, out_dir: str | Path, rl_episodes: int) -> TrainC
         raise ValueError(f"out: {out} already holds a run; use another directory")
     out.mkdir(parents=True, exist_ok=True)
     saved["config"] = new.to_dict()
-    atomic_torch_save(saved, out / CHECKPOINT_NAME)
+    save_torch_atomic(out / CHECKPOINT_NAME, saved)
     return new
 
 
@@ -487,7 +487,7 @@ def train(
         finally:
             if bar:
                 bar.stop()
-        atomic_torch_save(model_payload(run.module, config.to_dict()), out / MODEL_NAME)
+        save_torch_atomic(out / MODEL_NAME, model_payload(run.module, config.to_dict()))
         run.checkpoint()
         summary = {
             "config": config.to_dict(),
@@ -516,7 +516,7 @@ def train(
             "validation_history": run.val_history,
             "files": {"model": MODEL_NAME, "checkpoint": CHECKPOINT_NAME, "log": LOG_NAME},
         }
-        atomic_write_json(summary, out / SUMMARY_NAME)
+        atomic_write_json(out / SUMMARY_NAME, summary, sort_keys=True)
         return summary
     finally:
         torch.set_num_threads(prev_threads)

@@ -23,13 +23,14 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from cdplan.files import atomic_write_json
 
 FORMAT = "cdplan-episode"
 VERSION = 1
@@ -293,8 +294,8 @@ class Episode:
             raise ValueError(f"episode: missing key {exc.args[0]!r}") from exc
 
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the JSON log atomically (temp file in the same folder + ``os.replace``)."""
-        return write_atomic(path, json.dumps(self.to_json(), separators=(",", ":")).encode())
+        """Write the JSON log atomically (:func:`cdplan.files.atomic_write_json`)."""
+        return atomic_write_json(path, self.to_json(), indent=None)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Episode:
@@ -311,19 +312,3 @@ class Episode:
 def _finite_or_none(x: float | None) -> float | None:
     """JSON has no inf: an unknown or infinite distance (no obstacles) is stored as null."""
     return None if x is None or not math.isfinite(x) else float(x)
-
-
-def write_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temp file in the same folder and ``os.replace``."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o644)  # mkstemp makes it owner-only; a log is meant to be shared
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return p

@@ -10,7 +10,8 @@ Planner names (what the GUI's dropdown and ``cdplan view --planner`` accept):
 Compare mode runs two planners on the same case in two envs. The robot is invisible to the
 obstacles (the paper's setting), so both envs move the obstacles identically; with an attack
 both tracks draw their disturbances (:class:`cdplan.sim.PositionAttack`, paper eq. 9) from
-generators seeded alike.
+the stream ``cdplan eval`` uses for that case (:func:`cdplan.sim.attack_episode_seed` with the
+case-set seed), so the viewer shows the very episode eval scores.
 """
 
 from __future__ import annotations
@@ -115,13 +116,15 @@ class SimRunner:
     ``env`` is a :class:`cdplan.sim.CrowdNavEnv`, possibly wrapped in
     :class:`cdplan.sim.PositionAttack`: the policy gets the (maybe attacked) observation, the
     frame keeps the true state (read from ``env.unwrapped``) and, on attacked ticks, the robot
-    position the planner was given.
+    position the planner was given. ``seed`` is the ``reset`` seed (the attack stream's).
     """
 
-    def __init__(self, *, env: Any, case: Any, policy: Any, name: str) -> None:
+    def __init__(
+        self, *, env: Any, case: Any, policy: Any, name: str, seed: int | None = None
+    ) -> None:
         self.env = env
         self.policy = policy
-        obs, _ = env.reset(options={"case": case})
+        obs, _ = env.reset(seed=seed, options={"case": case})
         policy.reset()
         self.track = Track(
             name=name,
@@ -168,21 +171,23 @@ def live_model(
     spec: CaseSpec, planners: Sequence[str], *, env_kwargs: Mapping[str, Any] | None = None
 ) -> ViewerModel:
     """A :class:`ViewerModel` running ``planners`` (one or two) on the case ``spec`` names."""
-    from ..sim import CrowdNavEnv, PositionAttack, make_cases
+    from ..sim import CrowdNavEnv, PositionAttack, attack_episode_seed, make_cases
 
     if not 1 <= len(planners) <= 2:
         raise ValueError(f"planners: expected one or two (compare mode), got {list(planners)}")
     kwargs = dict(env_kwargs or {})
     (case,) = make_cases(spec.scenario, 1, spec.obstacles, spec.split, spec.seed, start=spec.index)
+    attacked = spec.attack_p > 0 and spec.attack_delta > 0
+    # cdplan eval's stream for this case (attack seed = case-set seed); compare mode: both
+    # planners see the same disturbances.
+    seed = attack_episode_seed(spec.seed, spec.index) if attacked else None
     runners = []
     for name in planners:
         env = CrowdNavEnv(spec.scenario, spec.obstacles, **kwargs)
         label, policy = make_planner_policy(name, time_step=env.time_step)
-        if spec.attack_p > 0 and spec.attack_delta > 0:
-            # Same attack seed for both planners: compare mode sees the same disturbances.
-            seed = spec.seed * 1_000_003 + spec.index
-            env = PositionAttack(env, p_d=spec.attack_p, delta=spec.attack_delta, seed=seed)
-        runners.append(SimRunner(env=env, case=case, policy=policy, name=label))
+        if attacked:
+            env = PositionAttack(env, p_d=spec.attack_p, delta=spec.attack_delta)
+        runners.append(SimRunner(env=env, case=case, policy=policy, name=label, seed=seed))
     if len(runners) == 2 and runners[0].track.name == runners[1].track.name:
         runners[1].track.name += " #2"
     episode = Episode(

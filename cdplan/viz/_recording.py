@@ -25,7 +25,9 @@ from pathlib import Path
 
 import viser
 
-from ._episode import Episode, write_atomic
+from cdplan.files import atomic_write
+
+from ._episode import Episode
 from ._scene import SceneStyle, SceneView
 
 #: Suffix of the episode log written beside a recording.
@@ -81,7 +83,7 @@ def record_viser(
     finally:
         with contextlib.redirect_stdout(io.StringIO()):
             server.stop()
-    write_atomic(path, data)
+    atomic_write(path, data)
     log = episode_log_path(path)
     episode.save(log)
     return path, log

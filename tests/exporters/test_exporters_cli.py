@@ -11,7 +11,7 @@ torch = pytest.importorskip("torch")
 from cdplan.cli import main  # noqa: E402
 from cdplan.runtime import Planner  # noqa: E402
 from cdplan.train import DecisionModule  # noqa: E402
-from cdplan.train.checkpoint import atomic_torch_save, model_payload  # noqa: E402
+from cdplan.train.checkpoint import model_payload, save_torch_atomic  # noqa: E402
 
 
 @pytest.fixture
@@ -20,8 +20,8 @@ def run_dir(tmp_path):
     module = DecisionModule(backbone="lstm-rl", state="causal")
     run = tmp_path / "run"
     run.mkdir()
-    atomic_torch_save(
-        model_payload(module, {"scenario": "circle-crossing", "seed": 0}), run / "model.pt"
+    save_torch_atomic(
+        run / "model.pt", model_payload(module, {"scenario": "circle-crossing", "seed": 0})
     )
     (run / "summary.json").write_text(
         json.dumps({"wall_time": 12.5, "validation": {"success_rate": 0.5}})

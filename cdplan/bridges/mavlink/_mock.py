@@ -32,13 +32,14 @@ from typing import Any
 
 import numpy as np
 
+from cdplan.files import atomic_write
+
 from . import _protocol as P
 from ._connection import open_link, parse_connection, setup_signing
 from ._faults import FaultConfig, FaultyLink
 from ._frames import course_from_vel_ned, global_from_ned
 from ._mock_vehicle import MockVehicle
 from ._pymavlink import load_mavlink
-from ._report import atomic_write_text
 
 DEFAULT_MOCK_CONNECTIONS = {"px4": "udpout:127.0.0.1:14540", "ardupilot": "udpout:127.0.0.1:14550"}
 TRAFFIC_KINDS = ("local", "global", "adsb")
@@ -643,7 +644,7 @@ class MockAutopilot:
             "rejected_signatures": self.rejected_signatures,
         }
         if cfg.record:
-            atomic_write_text(cfg.record, json.dumps(_jsonable(log)) + "\n")
+            atomic_write(cfg.record, json.dumps(_jsonable(log)) + "\n")
         return log
 
 

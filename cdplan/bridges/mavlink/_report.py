@@ -12,12 +12,12 @@ import io
 import json
 import math
 import os
-import tempfile
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from cdplan.files import atomic_write
 
 OUTCOMES = ("reached", "collision", "timeout", "aborted")
 #: Exit code of ``cdplan mavlink`` per outcome.
@@ -117,23 +117,6 @@ def tick_statistics(stamps: list[float]) -> tuple[float | None, float | None, fl
     return float(d.mean()), float(d.std()), float(d.max())
 
 
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` atomically (temp file in the same directory + ``os.replace``)."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-        os.replace(tmp, p)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
 def write_report_json(report: FlightReport, path: str | os.PathLike[str]) -> None:
     def clean(x: Any) -> Any:
         if isinstance(x, float) and not math.isfinite(x):
@@ -141,7 +124,7 @@ def write_report_json(report: FlightReport, path: str | os.PathLike[str]) -> Non
         return x
 
     d = {k: clean(v) for k, v in report.to_dict().items()}
-    atomic_write_text(path, json.dumps(d, indent=2) + "\n")
+    atomic_write(path, json.dumps(d, indent=2) + "\n")
 
 
 def write_trajectory_csv(rows: list[tuple], path: str | os.PathLike[str]) -> None:
@@ -151,4 +134,4 @@ def write_trajectory_csv(rows: list[tuple], path: str | os.PathLike[str]) -> Non
     w.writerow(TRAJECTORY_COLUMNS)
     for r in rows:
         w.writerow([f"{v:.4f}" if isinstance(v, float) else v for v in r])
-    atomic_write_text(path, buf.getvalue())
+    atomic_write(path, buf.getvalue())
