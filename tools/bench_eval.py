@@ -18,8 +18,8 @@ import statistics
 import time
 
 from cdplan.eval.evaluate import evaluate
-from cdplan.eval.models import resolve_model
 from cdplan.eval.testsets import TestSet
+from cdplan.sim import resolve_model
 
 
 def main() -> int:

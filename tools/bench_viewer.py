@@ -36,9 +36,9 @@ import numpy as np
 import viser
 import websockets
 
+from cdplan.sim import installed_planners
 from cdplan.viz import CaseSpec, SceneView, live_model
 from cdplan.viz._app import ViewerApp
-from cdplan.viz._live import bundled_planners
 from cdplan.viz._recording import free_port
 
 
@@ -193,7 +193,7 @@ def main() -> None:
             planners=["orca", "straight"],
         )
         res["app_tick_ms"] = ms(time_app(app, app.planners, args.reps))
-        bundled = bundled_planners()
+        bundled = installed_planners()
         if len(bundled) == 2:  # both bundled planners installed: the paper's comparison
             res["app_tick_bundled_ms"] = ms(time_app(app, bundled, args.reps))
     finally:

@@ -24,8 +24,7 @@ import collections
 
 import numpy as np
 
-from cdplan.eval.models import resolve_model
-from cdplan.sim import make_cases, run_episode
+from cdplan.sim import make_cases, resolve_model, run_episode
 from cdplan.sim.cases import parse_obstacle_count
 from cdplan.sim.env import CrowdNavEnv
 

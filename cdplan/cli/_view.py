@@ -93,11 +93,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _planners(args: argparse.Namespace) -> list[str]:
-    from ..viz import available_planners
+    from cdplan.sim import available_models
 
     first = args.planner
     if first is None:
-        names = available_planners()
+        names = available_models()
         first = "cd-lstm-rl" if "cd-lstm-rl" in names else "orca"
     return [first] if args.compare is None else [first, args.compare]
 

@@ -15,7 +15,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from .models import ModelRef
+from cdplan.sim import ModelRef
+
 from .runner import EpisodeCache, default_jobs, run_jobs
 from .stats import N_RESAMPLES
 from .summary import summarize_records, training_seeds

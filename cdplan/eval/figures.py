@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from cdplan.files import atomic_write
+from cdplan.sim import ModelRef
 
-from .models import ModelRef
 from .testsets import TestSet
 
 

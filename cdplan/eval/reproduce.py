@@ -184,7 +184,7 @@ def run_protocol(
             "training_seeds": seeds,
         }
     if baselines:
-        from .models import BASELINES
+        from cdplan.sim import BASELINES
 
         bad = [b for b in baselines if b not in BASELINES]
         if bad:

@@ -28,8 +28,8 @@ from pathlib import Path
 from typing import Any
 
 from cdplan.files import atomic_write_json
+from cdplan.sim import ModelRef
 
-from .models import ModelRef
 from .testsets import TestSet
 
 Record = dict[str, Any]

@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from .models import RUN_ONNX_NAME, ModelRef, resolve_model
+from cdplan.sim import RUN_ONNX_NAME, ModelRef, resolve_model
 
 STATES = ("noncausal", "causal")
 FAMILIES: dict[str, dict] = {

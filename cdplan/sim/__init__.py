@@ -23,10 +23,17 @@ from .metrics import discounted_return as discounted_return
 from .metrics import run_episode as run_episode
 from .metrics import run_episodes as run_episodes
 from .metrics import summarize as summarize
+from .models import BASELINES as BASELINES
+from .models import RUN_ONNX_NAME as RUN_ONNX_NAME
+from .models import ModelRef as ModelRef
+from .models import available_models as available_models
+from .models import installed_planners as installed_planners
+from .models import resolve_model as resolve_model
 from .policies import ORCAPolicy as ORCAPolicy
 from .policies import PlannerPolicy as PlannerPolicy
 from .policies import Policy as Policy
 from .policies import StraightPolicy as StraightPolicy
+from .policies import as_policy as as_policy
 from .policies import make_policy as make_policy
 
 ENV_IDS = {

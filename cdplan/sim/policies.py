@@ -15,7 +15,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import pyrvo
 
-from ..runtime._observation import Observation
+from ..runtime import Observation
 from .crowd import (
     MAX_NEIGHBORS,
     NEIGHBOR_DIST,
@@ -181,6 +181,13 @@ class PlannerPolicy:
     def __call__(self, obs: Mapping[str, Any] | Observation) -> np.ndarray:
         cmd = self.planner.step(obs)
         return np.asarray(getattr(cmd, "velocity", cmd), dtype=np.float64).reshape(2)
+
+
+def as_policy(decider: Any) -> Policy:
+    """``decider`` as a :class:`Policy`: a callable (a policy) as it is, anything else with
+    ``step(obs)`` (the runtime ``Planner``) wrapped in :class:`PlannerPolicy`. The one adapter
+    direction: consumers drive policies, planners are adapted to them."""
+    return decider if callable(decider) else PlannerPolicy(decider)
 
 
 def make_policy(name: str, *, safety_space: float = 0.0, time_step: float = 0.25) -> Policy:

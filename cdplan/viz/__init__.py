@@ -16,7 +16,6 @@ from ._episode import Frame as Frame
 from ._episode import Track as Track
 from ._episode import TrackMetrics as TrackMetrics
 from ._live import CaseSpec as CaseSpec
-from ._live import available_planners as available_planners
 from ._live import live_model as live_model
 from ._model import ViewerModel as ViewerModel
 from ._scene import SceneStyle as SceneStyle

@@ -19,8 +19,10 @@ from typing import Any
 
 import viser
 
+from cdplan.sim import available_models
+
 from ._episode import TrackMetrics
-from ._live import CaseSpec, available_planners, live_model
+from ._live import CaseSpec, live_model
 from ._model import ViewerModel
 from ._recording import record_viser, set_camera
 from ._scene import SceneStyle, SceneView
@@ -83,7 +85,7 @@ class ViewerApp:
     def _build_gui(self, record_path: str) -> None:
         gui, g = self.server.gui, self.gui
         gui.configure_theme(control_width="medium", show_share_button=False)
-        names = available_planners()
+        names = available_models()
         choices = [*names, ONNX_CHOICE]
         with gui.add_folder("Playback"):
             g["controls"] = gui.add_button_group("Playback", PLAYBACK_BUTTONS)

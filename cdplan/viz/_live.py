@@ -1,11 +1,9 @@
 """Live episodes: run planners in :class:`cdplan.sim.CrowdNavEnv` and log them as tracks.
 
-Planner names (what the GUI's dropdown and ``cdplan view --planner`` accept):
-
-* ``"cd-lstm-rl"``: the bundled causal planner (CD-DRL-MP), when ``cdplan/models`` has it;
-* ``"lstm-rl"``: the bundled non-causal planner, likewise;
-* ``"orca"``, ``"straight"``: the simulator's baseline policies;
-* a path to an ``.onnx`` model exported by ``exporters``.
+Planner names (what the GUI's dropdown and ``cdplan view --planner`` accept) are those of
+:func:`cdplan.sim.resolve_model`: the bundled planners (``cd-lstm-rl`` causal, ``lstm-rl``),
+the baselines (``orca``, ``straight``), an ``.onnx`` path or a run directory; the dropdown
+offers :func:`cdplan.sim.available_models`.
 
 Compare mode runs two planners on the same case in two envs. The robot is invisible to the
 obstacles (the paper's setting), so both envs move the obstacles identically; with an attack
@@ -19,54 +17,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._episode import Episode, Frame, Track
 from ._model import ViewerModel
-
-BASELINES = ("orca", "straight")
-
-
-def bundled_planners() -> list[str]:
-    """Bundled planner names whose model file is installed (causal first)."""
-    from ..runtime import BUNDLED_MODELS, bundled_model_path
-
-    order = sorted(BUNDLED_MODELS, key=lambda n: (not n.startswith("cd-"), n))
-    return [n for n in order if bundled_model_path(n).is_file()]
-
-
-def available_planners() -> list[str]:
-    """Every planner name that can be picked right now (bundled ones only when installed)."""
-    return [*bundled_planners(), *BASELINES]
-
-
-def make_planner_policy(name: str, *, time_step: float = 0.25) -> tuple[str, Any]:
-    """(display label, policy with ``reset()`` and ``__call__(obs) -> velocity``) for a name.
-
-    Raises ``ValueError`` for an unknown name, a bundled model that is not installed, or an
-    ``.onnx`` path that does not exist.
-    """
-    from ..runtime import BUNDLED_MODELS, Planner
-    from ..sim.policies import PlannerPolicy, make_policy
-
-    name = str(name).strip()
-    if name in BASELINES:
-        return name, make_policy(name, time_step=time_step)
-    if name in BUNDLED_MODELS or name.endswith(".onnx"):
-        if name not in BUNDLED_MODELS and not Path(name).is_file():
-            raise ValueError(f"planner: no such .onnx file {name!r}")
-        try:
-            planner = Planner.load(name)
-        except FileNotFoundError as exc:
-            raise ValueError(f"planner: {exc}") from exc
-        label = name if name in BUNDLED_MODELS else Path(name).stem
-        return label, PlannerPolicy(planner, name=label)
-    raise ValueError(
-        f"planner: expected one of {available_planners()} or a path to an .onnx model, got {name!r}"
-    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -171,7 +127,7 @@ def live_model(
     spec: CaseSpec, planners: Sequence[str], *, env_kwargs: Mapping[str, Any] | None = None
 ) -> ViewerModel:
     """A :class:`ViewerModel` running ``planners`` (one or two) on the case ``spec`` names."""
-    from ..sim import CrowdNavEnv, PositionAttack, attack_episode_seed, make_cases
+    from ..sim import CrowdNavEnv, PositionAttack, attack_episode_seed, make_cases, resolve_model
 
     if not 1 <= len(planners) <= 2:
         raise ValueError(f"planners: expected one or two (compare mode), got {list(planners)}")
@@ -182,12 +138,13 @@ def live_model(
     # planners see the same disturbances.
     seed = attack_episode_seed(spec.seed, spec.index) if attacked else None
     runners = []
-    for name in planners:
+    refs = [resolve_model(name, option="planner") for name in planners]
+    for ref in refs:
         env = CrowdNavEnv(spec.scenario, spec.obstacles, **kwargs)
-        label, policy = make_planner_policy(name, time_step=env.time_step)
+        policy = ref.load(time_step=env.time_step)
         if attacked:
             env = PositionAttack(env, p_d=spec.attack_p, delta=spec.attack_delta)
-        runners.append(SimRunner(env=env, case=case, policy=policy, name=label, seed=seed))
+        runners.append(SimRunner(env=env, case=case, policy=policy, name=ref.label, seed=seed))
     if len(runners) == 2 and runners[0].track.name == runners[1].track.name:
         runners[1].track.name += " #2"
     episode = Episode(

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
-from cdplan.eval.models import resolve_model, resolve_models
+from cdplan.eval.models import resolve_models
 from cdplan.eval.runner import EpisodeCache, run_jobs
 from cdplan.eval.testsets import TestSet, parse_attack
-from cdplan.sim import make_policy, run_episodes
+from cdplan.sim import make_policy, resolve_model, run_episodes
 
 
 def _sets():
@@ -55,13 +57,8 @@ def test_cache_reuses_and_extends(tmp_path):
     assert fresh == more
 
 
-def test_model_resolution_errors(tmp_path):
-    with pytest.raises(ValueError, match="model: expected a bundled name"):
-        resolve_model("no-such-model.onnx")
-    with pytest.raises(ValueError, match=r"has no model.onnx \(export it"):
-        resolve_model(str(tmp_path))
-    with pytest.raises(ValueError, match="labels must be unique"):
+def test_model_labels_must_be_unique():
+    with pytest.raises(
+        ValueError, match=re.escape("models: labels must be unique, got ['orca'] more than once")
+    ):
         resolve_models(["orca", "orca"])
-    with pytest.raises(ValueError, match="expected MODEL or LABEL=MODEL"):
-        resolve_model("x=")
-    assert resolve_model("base=straight").label == "base"

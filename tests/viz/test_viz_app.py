@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from cdplan.runtime import bundled_model_path
-from cdplan.viz import CaseSpec, ViewerModel, available_planners
+from cdplan.sim import available_models
+from cdplan.viz import CaseSpec, ViewerModel
 from cdplan.viz._app import ONNX_CHOICE, ViewerApp
 from cdplan.viz._recording import load_episode
 
@@ -26,7 +27,7 @@ def test_gui_offers_the_planners_that_exist(app):
     assert options[-3:] == ["orca", "straight", ONNX_CHOICE]
     for name in ("cd-lstm-rl", "lstm-rl"):
         assert (name in options) == bundled_model_path(name).is_file()
-    assert options[:-1] == available_planners()
+    assert options[:-1] == available_models()
     assert g["compare"].value == "straight" and g["planner"].value == "orca"
     assert g["obstacles"].value == 4 and g["seed"].value == 2
 
@@ -87,7 +88,8 @@ def test_new_episode_from_the_gui_fields(app, tmp_path):
     g["planner"].value = ONNX_CHOICE
     g["planner_path"].value = str(tmp_path / "nope.onnx")
     app.new_episode_from_gui()
-    assert "**Error:** planner: no such .onnx file" in g["status"].content
+    assert "**Error:** planner: expected a bundled planner" in g["status"].content
+    assert "nope.onnx' (no such file or directory)" in g["status"].content
     assert app.model is old
 
 

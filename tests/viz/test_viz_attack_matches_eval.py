@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from cdplan.eval.figures import record_trajectory
-from cdplan.eval.models import resolve_model
 from cdplan.eval.runner import run_chunk
 from cdplan.eval.testsets import TestSet
-from cdplan.sim import Attack, attack_episode_seed
+from cdplan.sim import Attack, attack_episode_seed, resolve_model
 from cdplan.viz import CaseSpec, live_model
 
 SEED, INDEX, P_D, DELTA = 3, 7, 0.4, 1.0

@@ -95,7 +95,7 @@ def test_bad_input_exits_2_with_a_message(tmp_path, capsys):
     assert main(["view", "--load", str(tmp_path / "x.txt")]) == 2
     assert "expected a .viser recording or a .json episode log" in capsys.readouterr().err
     assert main(["view", "--record", str(tmp_path / "r.viser"), "--planner", "sarl"]) == 2
-    assert "planner: expected one of" in capsys.readouterr().err
+    assert "planner: expected a bundled planner" in capsys.readouterr().err
     assert main(["view", "--port", "0"]) == 2
     assert "--port: expected 1..65535, got 0" in capsys.readouterr().err
     assert main(["view", "--speed", "20"]) == 2

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from cdplan.runtime import bundled_model_path
-from cdplan.sim import CrowdNavEnv, ORCAPolicy, make_cases, run_episode
-from cdplan.viz import CaseSpec, Episode, ViewerModel, available_planners, live_model
-from cdplan.viz._live import make_planner_policy
+from cdplan.sim import CrowdNavEnv, ORCAPolicy, available_models, make_cases, run_episode
+from cdplan.viz import CaseSpec, Episode, ViewerModel, live_model
 
 
 def test_live_model_logs_what_the_simulator_does():
@@ -76,10 +77,16 @@ def test_attack_disturbs_only_what_the_planner_sees():
 
 
 def test_bad_planner_and_case_inputs_raise_clear_errors(tmp_path):
-    with pytest.raises(ValueError, match=r"planner: expected one of .*'orca'.* got 'sarl'"):
-        make_planner_policy("sarl")
-    with pytest.raises(ValueError, match=r"planner: no such \.onnx file"):
-        make_planner_policy(str(tmp_path / "missing.onnx"))
+    with pytest.raises(
+        ValueError, match=r"planner: expected a bundled planner .*'orca'.* got 'sarl'"
+    ):
+        live_model(CaseSpec(), ["sarl"])
+    missing = str(tmp_path / "missing.onnx")
+    with pytest.raises(
+        ValueError,
+        match=re.escape(f"an .onnx file or a run directory holding model.onnx, got {missing!r}"),
+    ):
+        live_model(CaseSpec(), ["orca", missing])
     with pytest.raises(ValueError, match=r"planners: expected one or two"):
         live_model(CaseSpec(), ["orca", "orca", "orca"])
     with pytest.raises(ValueError, match=r"attack_p: expected a probability in \[0, 1\], got 1.5"):
@@ -97,7 +104,7 @@ HAVE_BUNDLED = all(bundled_model_path(n).is_file() for n in ("cd-lstm-rl", "lstm
 @pytest.mark.skipif(not HAVE_BUNDLED, reason="bundled models not in cdplan/models yet")
 def test_bundled_planners_side_by_side_and_by_path():
     model = live_model(CaseSpec(obstacles=5, seed=0, index=3), ["cd-lstm-rl", "lstm-rl"])
-    assert "cd-lstm-rl" in available_planners() and "lstm-rl" in available_planners()
+    assert "cd-lstm-rl" in available_models() and "lstm-rl" in available_models()
     for _ in range(6):
         model.advance()
     causal, plain = model.episode.tracks

@@ -9,7 +9,8 @@ Sequence (docs/mavlink.md has the diagram):
 3. PX4: stream zero-velocity setpoints, switch to OFFBOARD, arm, climb with velocity setpoints;
    ArduPilot: GUIDED, arm, MAV_CMD_NAV_TAKEOFF to the altitude;
 4. every tick (``dt``): read own state and obstacles, convert NED -> planner frame, call
-   ``planner.step``, convert back, hold altitude, clamp, send SET_POSITION_TARGET_LOCAL_NED;
+   the planner (a :class:`cdplan.sim.Policy`), convert back, hold altitude, clamp, send
+   SET_POSITION_TARGET_LOCAL_NED;
 5. at the goal: hover (keep streaming zero velocity for ``hover_s``), land or return to launch.
 
 Fail-safes: hover (zero velocity) when our own position is stale, when the planner raises, and on
@@ -178,8 +179,9 @@ class _Own:
 class MavlinkBridge:
     """Flies one vehicle to one goal with a planner. Use :meth:`fly` (blocking) once.
 
-    ``planner``: anything with ``reset()`` and ``step(obs) -> obj with .velocity`` (world frame,
-    m/s), e.g. :class:`cdplan.runtime.Planner`. ``on_tick(state: TickState)`` is called after
+    ``planner``: a :class:`cdplan.sim.Policy` (``reset()``, ``policy(obs) -> velocity``, world
+    frame, m/s; :func:`load_planner`'s result) or a :class:`cdplan.runtime.Planner` (adapted by
+    :func:`cdplan.sim.as_policy`). ``on_tick(state: TickState)`` is called after
     each tick (exceptions in it are recorded as events, never stop the flight). ``link`` lets a
     caller pass an already-open pymavlink connection (``--mock`` binds port 0 first).
     """
@@ -194,8 +196,10 @@ class MavlinkBridge:
         link: Any = None,
         log: Callable[[str], None] | None = None,
     ) -> None:
+        from cdplan.sim import as_policy
+
         self.config = config
-        self.planner = planner
+        self.planner = as_policy(planner)
         self.planner_name = planner_name
         self.on_tick = on_tick
         self._log = log or (lambda _msg: None)
@@ -789,8 +793,7 @@ class MavlinkBridge:
                 radius=cfg.radius,
                 obstacles=obstacles_w,
             )
-            cmd = self.planner.step(obs)
-            v = np.asarray(cmd.velocity, dtype=np.float64).reshape(2)
+            v = np.asarray(self.planner(obs), dtype=np.float64).reshape(2)
         except Exception as exc:  # any planner failure must end in a hover, never a crash
             self._planner_errors += 1
             self._hover_ticks += 1

@@ -1,73 +1,30 @@
-"""What ``--planner`` names: the bundled causal planner, an .onnx file, or a baseline.
+"""What ``--planner`` names: any model :func:`cdplan.sim.resolve_model` accepts (``bundled``,
+the default causal planner; a bundled name; an ``.onnx`` path or run directory; the baselines
+``straight`` and ``orca``), loaded as a :class:`cdplan.sim.Policy`.
 
-The bridge needs only ``reset()`` and ``step(obs) -> object with .velocity`` (world frame, m/s),
-which :class:`cdplan.runtime.Planner` provides. The baselines are the simulator's own policies
-(``cdplan.sim.policies``): ``straight`` (straight to the goal at ``v_pref``, ignores obstacles) and
-``orca`` (CrowdNav's ORCA robot policy), adapted to that interface by :class:`PolicyPlanner`.
+The bridge drives a policy (``reset()``, ``policy(obs) -> velocity``, world frame, m/s); a
+:class:`cdplan.runtime.Planner` handed to it directly is adapted by :func:`cdplan.sim.as_policy`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Union
 
-import numpy as np
-
-BASELINES = ("straight", "orca")
-
-
-class PlannerLike(Protocol):
-    def reset(self) -> None: ...
-
-    def step(self, obs: Any) -> Any: ...
-
-
-@dataclass(frozen=True, slots=True)
-class VelocityCommand:
-    """A baseline's command: world-frame velocity (m/s), no action index."""
-
-    velocity: np.ndarray
-    action: int | None = None
-
-
-class PolicyPlanner:
-    """Wraps a simulator policy (``policy(obs) -> velocity``) as ``reset()`` / ``step(obs)``."""
-
-    def __init__(self, policy: Any, *, name: str) -> None:
-        self.policy = policy
-        self.name = name
-
-    def reset(self) -> None:
-        self.policy.reset()
-
-    def step(self, obs: Any) -> VelocityCommand:
-        return VelocityCommand(np.asarray(self.policy(obs), dtype=np.float64).reshape(2))
-
-
-def load_planner(spec: str, *, dt: float = 0.25) -> tuple[PlannerLike, str]:
-    """Resolve ``--planner``: ``bundled`` (the default causal planner), a bundled model name
-    (``cd-lstm-rl``, ``lstm-rl``), a path to an ``.onnx`` file, ``straight`` or ``orca``.
-
-    Returns ``(planner, label)``; ``ValueError`` with the reason when it cannot be loaded.
-    ``dt`` is the tick (s) the ORCA baseline plans with.
-    """
-    if not isinstance(spec, str) or not spec:
-        raise ValueError(
-            "planner: expected bundled, a model name, an .onnx path, straight or orca, "
-            f"got {spec!r}"
-        )
-    if spec in BASELINES:
-        from cdplan.sim.policies import make_policy
-
-        return PolicyPlanner(make_policy(spec, time_step=dt), name=spec), spec
+if TYPE_CHECKING:
     from cdplan.runtime import Planner
+    from cdplan.sim import Policy
 
-    model = None if spec == "bundled" else spec
-    try:
-        planner = Planner.load(model)
-    except FileNotFoundError as exc:
-        raise ValueError(f"planner: {exc}") from None
-    if model is None:
-        return planner, "bundled"
-    return planner, Path(spec).name if spec.endswith(".onnx") else spec
+#: What :class:`MavlinkBridge` accepts: a simulator policy, or a runtime planner (adapted).
+PlannerLike = Union["Policy", "Planner"]
+
+
+def load_planner(spec: str, *, dt: float = 0.25) -> tuple[Policy, str]:
+    """Resolve ``--planner`` with :func:`cdplan.sim.resolve_model`; returns ``(policy, label)``.
+
+    ``ValueError`` with the reason (and the choices) when it cannot be resolved. ``dt`` is the
+    tick (s) the ORCA baseline plans with.
+    """
+    from cdplan.sim import resolve_model
+
+    ref = resolve_model(spec, option="planner")
+    return ref.load(time_step=dt), ref.label

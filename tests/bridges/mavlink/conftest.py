@@ -9,9 +9,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-from cdplan.bridges.mavlink import BridgeConfig, MavlinkBridge, MockAutopilot, MockConfig
+from cdplan.bridges.mavlink import (
+    BridgeConfig,
+    MavlinkBridge,
+    MockAutopilot,
+    MockConfig,
+    load_planner,
+)
 from cdplan.bridges.mavlink._connection import bound_port, open_link, parse_connection
-from cdplan.bridges.mavlink._planners import load_planner
 
 #: A short crossing (radius 1 m, 0.6 m up, 5 Hz heartbeats): each fail-safe flight takes ~4 s.
 SHORT_MOCK: dict[str, Any] = {

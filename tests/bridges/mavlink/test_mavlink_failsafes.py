@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cdplan.bridges.mavlink import FaultConfig, Window
-from cdplan.bridges.mavlink._planners import load_planner
+from cdplan.bridges.mavlink import FaultConfig, Window, load_planner
 
 pytestmark = pytest.mark.slow
 
@@ -25,16 +24,16 @@ class FlakyPlanner:
     def reset(self):
         self.inner.reset()
 
-    def step(self, obs):
+    def __call__(self, obs):
         self.calls += 1
         if self.calls in self.raise_on:
             raise RuntimeError(f"planner failure at call {self.calls}")
-        cmd = self.inner.step(obs)
+        v = self.inner(obs)
         if self.calls in self.nan_on:
-            cmd.velocity[:] = np.nan
+            v[:] = np.nan
         if self.calls in self.fast_on:
-            cmd.velocity[:] = [50.0, -80.0]
-        return cmd
+            v[:] = [50.0, -80.0]
+        return v
 
 
 def test_stale_own_position_hovers_then_flight_goes_on(flight):
