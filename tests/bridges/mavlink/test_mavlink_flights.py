@@ -95,7 +95,7 @@ def test_mock_flight_bundled_planner(flavor, tmp_path):
     assert report.is_file(), p.stdout + p.stderr
     r = json.loads(report.read_text())
     why = p.stdout + p.stderr
-    assert r["planner"] == ("bundled" if flavor == "px4" else MODEL.name), why
+    assert r["planner"] == ("bundled" if flavor == "px4" else str(MODEL)), why  # label = as given
     assert r["obstacles_seen"] == 5 and r["planner_errors"] == 0, why
     assert r["setpoint_rate_hz"] == pytest.approx(4.0, rel=0.15), why
     assert traj.read_text().startswith("t_s,body,id,x_m,y_m")
