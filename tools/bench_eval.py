@@ -18,8 +18,8 @@ import statistics
 import time
 
 from cdplan.eval.evaluate import evaluate
-from cdplan.eval.models import resolve_model
 from cdplan.eval.testsets import TestSet
+from cdplan.sim import resolve_model
 
 
 def main() -> int:
@@ -53,9 +53,9 @@ def main() -> int:
     out["speedup"] = out["wall_s_median"]["1"] / out["wall_s_median"][str(args.jobs)]
     print(json.dumps(out, indent=2))
     if args.json:
-        from cdplan.eval.io import write_json_atomic
+        from cdplan.files import atomic_write_json
 
-        write_json_atomic(args.json, out)
+        atomic_write_json(args.json, out)
     return 0
 
 

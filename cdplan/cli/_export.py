@@ -112,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from cdplan._progress import progress_bar
+    from cdplan.files import atomic_write
 
     console = Console(stderr=True)
     # One stage line per step on stderr and, on a terminal, an elapsed-time bar while a stage
@@ -125,7 +126,6 @@ def run(args: argparse.Namespace) -> int:
 
         stage("importing torch and the exporter")
 
-        from exporters._onnx import atomic_write_bytes
         from exporters._pipeline import export_run
 
         report = export_run(
@@ -140,5 +140,5 @@ def run(args: argparse.Namespace) -> int:
         )
     _print_report(report)
     if args.json:
-        atomic_write_bytes(args.json, (json.dumps(report, indent=2) + "\n").encode())
+        atomic_write(args.json, json.dumps(report, indent=2) + "\n")
     return 0 if report["ok"] else 1
