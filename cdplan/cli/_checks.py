@@ -33,15 +33,14 @@ def _check_can_create_in(folder: Path, *, flag: str, path: Path) -> None:
     anc = _nearest_existing(folder)
     if not anc.is_dir():
         raise ValueError(f"{flag}: cannot write {str(path)!r}: {str(anc)!r} is not a folder")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=anc, prefix=".cdplan-write-check.")
+    try:  # an anonymous temp file: nothing is left behind, whatever happens
+        with tempfile.TemporaryFile(dir=anc, prefix=".cdplan-write-check."):
+            pass
     except OSError as exc:
         raise ValueError(
             f"{flag}: cannot write {str(path)!r}: folder {str(anc)!r} is not writable "
             f"({exc.strerror})"
         ) from None
-    os.close(fd)
-    os.unlink(tmp)
 
 
 def check_output_file(path: str | os.PathLike[str] | None, *, flag: str) -> None:

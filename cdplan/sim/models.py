@@ -140,6 +140,8 @@ def resolve_model(text: str | os.PathLike[str], *, option: str = "model") -> Mod
                     f"`cdplan export {name} -o {path / RUN_ONNX_NAME}`)"
                 )
             path = path / RUN_ONNX_NAME
+        elif path.suffix == ".onnx" and not path.exists():
+            raise ValueError(f"{option}: no such file {name!r}")
         elif not path.is_file():
             looks_like_path = name.endswith(".onnx") or os.sep in name or "/" in name
             why = " (no such file or directory)" if looks_like_path else ""

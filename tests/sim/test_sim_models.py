@@ -76,9 +76,14 @@ def test_available_models_lists_installed_planners_then_baselines():
     assert all(resolve_model(n).label == n for n in names)
 
 
+def test_a_missing_onnx_says_no_such_file():
+    with pytest.raises(ValueError, match=re.escape("model: no such file 'no-such.onnx'")):
+        resolve_model("no-such.onnx")
+
+
 @pytest.mark.parametrize(
     ("name", "why"),
-    [("sarl", ""), ("no-such.onnx", " (no such file or directory)"), ("runs/x", " (no such file")],
+    [("sarl", ""), ("runs/x", " (no such file")],
 )
 def test_unknown_names_list_the_choices(name, why):
     msg = f"model: expected {CHOICES}, got {name!r}{why}"
