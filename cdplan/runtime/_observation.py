@@ -63,13 +63,14 @@ OBSERVATION_FIELDS: dict[str, tuple[tuple[int | str, ...], str, str]] = {
 
 def _vec2(name: str, value: Any) -> np.ndarray:
     try:
-        arr = np.asarray(value, dtype=np.float64)
+        arr = np.array(value, dtype=np.float64)  # a copy: the caller may reuse its buffer
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name}: expected 2 numbers, got {value!r}") from exc
     if arr.shape != (2,):
         raise ValueError(f"{name}: expected shape (2,), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: expected finite values, got {arr.tolist()} (NaN or inf)")
+    arr.flags.writeable = False
     return arr
 
 
@@ -88,11 +89,28 @@ def _nonneg_scalar(name: str, value: Any) -> float:
     return x
 
 
-def _obstacles(value: Any, mask: Any = None) -> np.ndarray:
-    if value is None:
-        return np.zeros((0, OBSTACLE_DIM), dtype=np.float64)
+def _masked(value: Any, mask: Any) -> Any:
+    """Keep the rows of the mapping layout's padded ``obstacles`` that ``mask`` marks real."""
+    if value is None or mask is None:
+        return value
     try:
         arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"obstacles: expected an (n, 5) array of numbers, got {value!r}") from exc
+    m = np.asarray(mask)
+    if arr.ndim < 1 or m.shape != (arr.shape[0],):
+        n = arr.shape[0] if arr.ndim >= 1 else 0
+        raise ValueError(f"obstacle_mask: expected shape ({n},) to match obstacles, got {m.shape}")
+    return arr[m.astype(bool)]
+
+
+def _obstacles(value: Any) -> np.ndarray:
+    if value is None:
+        arr = np.zeros((0, OBSTACLE_DIM), dtype=np.float64)
+        arr.flags.writeable = False
+        return arr
+    try:
+        arr = np.array(value, dtype=np.float64)  # a copy: the caller may reuse its buffer
     except (TypeError, ValueError) as exc:
         raise ValueError(f"obstacles: expected an (n, 5) array of numbers, got {value!r}") from exc
     if arr.ndim == 1 and arr.size == 0:
@@ -101,27 +119,25 @@ def _obstacles(value: Any, mask: Any = None) -> np.ndarray:
         raise ValueError(
             f"obstacles: expected shape (n, 5) (px, py, vx, vy, radius), got {arr.shape}"
         )
-    if mask is not None:
-        m = np.asarray(mask)
-        if m.shape != (arr.shape[0],):
-            raise ValueError(
-                f"obstacle_mask: expected shape ({arr.shape[0]},) to match obstacles, got {m.shape}"
-            )
-        arr = arr[m.astype(bool)]
     if not np.all(np.isfinite(arr)):
         rows = np.unique(np.nonzero(~np.isfinite(arr))[0]).tolist()
         raise ValueError(f"obstacles: expected finite values, rows {rows} hold NaN or inf")
     if np.any(arr[:, 4] < 0):
         rows = np.nonzero(arr[:, 4] < 0)[0].tolist()
         raise ValueError(f"obstacles: radius (column 4) must be >= 0, negative in rows {rows}")
+    arr.flags.writeable = False
     return arr
 
 
 @dataclass(frozen=True, slots=True)
 class Observation:
-    """One validated tick of one robot (world frame, SI units); build with :meth:`create`.
+    """One validated tick of one robot (world frame, SI units).
 
-    ``obstacles`` is an ``(n, 5)`` float64 array (px, py, vx, vy, radius) with only real rows.
+    ``Observation(...)`` and :meth:`create` validate alike (``ValueError`` naming the field) and
+    copy the arrays: ``robot_pos``, ``robot_vel``, ``goal`` are read-only (2,) float64 arrays,
+    ``obstacles`` a read-only ``(n, 5)`` float64 array (px, py, vx, vy, radius) of real rows
+    only, ``v_pref`` and ``radius`` floats. :meth:`create` also takes the mapping layout's
+    ``obstacle_mask`` and has the defaults ``v_pref = 1``, ``radius = 0.3``.
     """
 
     robot_pos: np.ndarray
@@ -130,6 +146,16 @@ class Observation:
     v_pref: float
     radius: float
     obstacles: np.ndarray
+
+    def __post_init__(self) -> None:
+        # Validation lives here, not only in create(), so that no unvalidated observation can
+        # exist (frozen dataclass: fields are set through object.__setattr__).
+        object.__setattr__(self, "robot_pos", _vec2("robot_pos", self.robot_pos))
+        object.__setattr__(self, "robot_vel", _vec2("robot_vel", self.robot_vel))
+        object.__setattr__(self, "goal", _vec2("goal", self.goal))
+        object.__setattr__(self, "v_pref", _nonneg_scalar("v_pref", self.v_pref))
+        object.__setattr__(self, "radius", _nonneg_scalar("radius", self.radius))
+        object.__setattr__(self, "obstacles", _obstacles(self.obstacles))
 
     @classmethod
     def create(
@@ -145,12 +171,12 @@ class Observation:
     ) -> Observation:
         """Validate and build an observation; raises ``ValueError`` naming the bad field."""
         return cls(
-            robot_pos=_vec2("robot_pos", robot_pos),
-            robot_vel=_vec2("robot_vel", robot_vel),
-            goal=_vec2("goal", goal),
-            v_pref=_nonneg_scalar("v_pref", v_pref),
-            radius=_nonneg_scalar("radius", radius),
-            obstacles=_obstacles(obstacles, obstacle_mask),
+            robot_pos=robot_pos,
+            robot_vel=robot_vel,
+            goal=goal,
+            v_pref=v_pref,
+            radius=radius,
+            obstacles=_masked(obstacles, obstacle_mask),
         )
 
     @property
