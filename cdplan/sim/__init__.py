@@ -1,17 +1,21 @@
 """The CrowdNav-compatible crowd simulator (numpy + RVO2 via ``pyrvo`` + gymnasium).
 
-Importing this package registers the gymnasium ids ``cdplan/CircleCrossing-v0`` and
-``cdplan/SquareCrossing-v0`` (or use ``gymnasium.make("cdplan.sim:cdplan/CircleCrossing-v0")``
-without importing it first). Docs: ``docs/simulator.md``.
+Importing this package registers the gymnasium ids of :data:`ENV_IDS`
+(``cdplan/CircleCrossing-v0``, ``cdplan/SquareCrossing-v0``, ``cdplan/LongRoute-v0``; or use
+``gymnasium.make("cdplan.sim:cdplan/CircleCrossing-v0")`` without importing it first).
+:data:`SCENARIOS` lists the scenario names (the registry is ``cdplan/_scenarios.py``).
+Docs: ``docs/simulator.md``.
 """
 
 from __future__ import annotations
 
+from .._scenarios import ENV_IDS as ENV_IDS
 from .attack import Attack as Attack
 from .attack import PositionAttack as PositionAttack
 from .cases import SCENARIOS as SCENARIOS
 from .cases import SPLIT_IDS as SPLIT_IDS
 from .cases import Case as Case
+from .cases import SpawnConfig as SpawnConfig
 from .cases import make_cases as make_cases
 from .cases import sample_case as sample_case
 from .crowd import ObstacleCrowd as ObstacleCrowd
@@ -27,11 +31,6 @@ from .policies import PlannerPolicy as PlannerPolicy
 from .policies import Policy as Policy
 from .policies import StraightPolicy as StraightPolicy
 from .policies import make_policy as make_policy
-
-ENV_IDS = {
-    "circle-crossing": "cdplan/CircleCrossing-v0",
-    "square-crossing": "cdplan/SquareCrossing-v0",
-}
 
 
 def register_envs() -> None:

@@ -6,7 +6,9 @@ start, goal, radius and preferred speed. The env replays one with
 
 Spawning follows CrowdNav's ``CrowdSim`` exactly (``generate_circle_crossing_human`` and
 ``generate_square_crossing_human``); the robot always starts at ``(0, -circle_radius)`` with goal
-``(0, circle_radius)``, in both scenarios.
+``(0, circle_radius)``, in both arena scenarios. The *long-route* scenario (not CrowdNav's) puts
+``route_patches`` circle-crossing patches along a ``route_length`` route with a random heading
+(:func:`sample_case`). The spawn parameters are one :class:`SpawnConfig`.
 
 **Seeding scheme.** Case ``i`` of split ``s`` under seed ``S`` is drawn from its own generator,
 ``np.random.default_rng(np.random.SeedSequence([S, SPLIT_IDS[s], i]))`` with
@@ -21,12 +23,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 
-SCENARIOS = ("circle-crossing", "square-crossing")
+from .._scenarios import SCENARIOS as SCENARIOS
+
 SPLIT_IDS = {"train": 0, "val": 1, "test": 2}
 
 #: Obstacle count spec: an int, or an inclusive ``(low, high)`` range sampled per case.
@@ -89,6 +92,90 @@ def parse_obstacle_count(
 
 def _pair(x: Any) -> tuple[float, float]:
     return (float(x[0]), float(x[1]))
+
+
+#: Route lengths the long-route scenario accepts (m, inclusive).
+ROUTE_LENGTH_RANGE = (20.0, 200.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpawnConfig:
+    """How cases are spawned: sizes, speeds and scenario geometry (metres, m/s).
+
+    The env and :func:`sample_case` / :func:`make_cases` take one of these (``spawn=``); their
+    older per-field keyword options build one through :meth:`build`. Invalid values raise
+    ``ValueError`` naming the field. The defaults are CrowdNav's.
+    """
+
+    robot_radius: float = 0.3
+    """Robot radius (m), finite and >= 0."""
+    robot_v_pref: float = 1.0
+    """Robot preferred (and maximum) speed (m/s), finite and >= 0 (the env's ``v_pref``)."""
+    obstacle_radius: float = 0.3
+    """Radius of every obstacle (m), finite and >= 0."""
+    obstacle_v_pref: float = 1.0
+    """Preferred (and maximum) speed of every obstacle (m/s), finite and >= 0. CrowdNav also
+    scales the circle-crossing start noise with it."""
+    circle_radius: float = 4.0
+    """Circle-crossing radius (m), finite and > 0; the arena robot starts at
+    ``(0, -circle_radius)`` with its goal at ``(0, circle_radius)`` in both arena scenarios,
+    and it is the radius of each long-route crowd patch."""
+    square_width: float = 10.0
+    """Square-crossing side length (m), finite and > 0."""
+    discomfort_dist: float = 0.2
+    """Extra spawn clearance (m), finite and >= 0: a new start or goal is rejected within
+    ``r_i + r_j + discomfort_dist`` of a placed one. The env also uses it for its discomfort
+    penalty."""
+    route_length: float = 40.0
+    """Long-route only: start-to-goal distance (m), in ``ROUTE_LENGTH_RANGE`` (20..200)."""
+    route_patches: int = 3
+    """Long-route only: number of crowd patches along the route, an int >= 1; each holds the
+    scenario's obstacle count."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "route_patches":
+                ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+                if not ok or value < 1:
+                    raise ValueError(f"route_patches: expected an int >= 1, got {value!r}")
+                object.__setattr__(self, f.name, int(value))
+                continue
+            try:
+                x = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"{f.name}: expected a number, got {value!r}") from None
+            positive = f.name in ("circle_radius", "square_width")
+            if not math.isfinite(x) or (x <= 0 if positive else x < 0):
+                bound = "> 0" if positive else ">= 0"
+                raise ValueError(f"{f.name}: expected a finite value {bound}, got {value!r}")
+            object.__setattr__(self, f.name, x)
+        low, high = ROUTE_LENGTH_RANGE
+        if not low <= self.route_length <= high:
+            raise ValueError(
+                f"route_length: expected {low:g} to {high:g} m, got {self.route_length!r}"
+            )
+
+    @classmethod
+    def build(cls, spawn: SpawnConfig | None = None, /, **options: Any) -> SpawnConfig:
+        """``spawn`` (default: the defaults) with the given fields replaced.
+
+        ``options`` set to None are left out, so callers can pass their optional keyword
+        arguments straight through. Unknown names raise ``ValueError``.
+        """
+        if spawn is not None and not isinstance(spawn, SpawnConfig):
+            raise ValueError(f"spawn: expected a SpawnConfig, got {type(spawn).__name__}")
+        names = [f.name for f in fields(cls)]
+        unknown = sorted(set(options) - set(names))
+        if unknown:
+            raise ValueError(f"spawn options: unknown {unknown}; expected some of {names}")
+        changes = {k: v for k, v in options.items() if v is not None}
+        base = cls() if spawn is None else spawn
+        return replace(base, **changes) if changes else base
+
+    def to_dict(self) -> dict[str, float | int]:
+        """The fields as a JSON-ready dict."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 @dataclass(frozen=True)
@@ -182,72 +269,102 @@ def sample_case(
     scenario: str = "circle-crossing",
     obstacles: ObstacleCount = 5,
     *,
-    robot_radius: float = 0.3,
-    robot_v_pref: float = 1.0,
-    obstacle_radius: float = 0.3,
-    obstacle_v_pref: float = 1.0,
-    circle_radius: float = 4.0,
-    square_width: float = 10.0,
-    discomfort_dist: float = 0.2,
+    spawn: SpawnConfig | None = None,
     origin: dict[str, Any] | None = None,
+    **options: float,
 ) -> Case:
-    """Draw one case from ``rng`` with CrowdNav's spawning rules.
+    """Draw one case from ``rng``.
 
-    circle-crossing: angle ``U[0, 2pi)``, ``p = R (cos, sin) + (U - 0.5) * v_pref`` per axis,
-    rejected when closer than ``r_i + r_j + discomfort_dist`` to any placed agent's position or
-    goal (robot included); goal ``-p``. square-crossing: side ``sign = -1 if U > 0.5 else 1``,
-    ``px = U * W/2 * sign``, ``py = (U - 0.5) * W`` rejected against placed positions, then
-    ``gx = U * W/2 * -sign``, ``gy = (U - 0.5) * W`` rejected against placed goals.
+    ``spawn`` holds the sizes, speeds and geometry; ``options`` (``robot_radius``,
+    ``circle_radius``, ...) replace single fields of it (:meth:`SpawnConfig.build`).
+
+    circle-crossing (CrowdNav): angle ``U[0, 2pi)``, ``p = R (cos, sin) + (U - 0.5) * v_pref``
+    per axis, rejected when closer than ``r_i + r_j + discomfort_dist`` to any placed agent's
+    position or goal (robot included); goal ``-p``. square-crossing (CrowdNav): side
+    ``sign = -1 if U > 0.5 else 1``, ``px = U * W/2 * sign``, ``py = (U - 0.5) * W`` rejected
+    against placed positions, then ``gx = U * W/2 * -sign``, ``gy = (U - 0.5) * W`` rejected
+    against placed goals.
+
+    long-route: the heading ``h = U[0, 2pi)`` (drawn after the obstacle count), the robot from
+    ``-L/2 (cos h, sin h)`` to ``+L/2 (cos h, sin h)`` (L = ``route_length``), and
+    ``route_patches`` patches centred on the route at ``k / (K + 1)`` of its length
+    (k = 1..K). Each patch draws the obstacle count of pedestrians in turn, like
+    circle-crossing around its centre ``c`` (``p = c + R (cos, sin) + noise``, goal
+    ``2c - p``, the same rejection against every placed agent), so they cross the route there.
     """
     scenario = check_scenario(scenario)
     low, high = check_obstacles(obstacles)
+    cfg = SpawnConfig.build(spawn, **options)
     n = low if low == high else int(rng.integers(low, high + 1))
-    robot_start = (0.0, -float(circle_radius))
-    robot_goal = (0.0, float(circle_radius))
+    if scenario == "long-route":
+        heading = rng.random() * math.pi * 2
+        u = (math.cos(heading), math.sin(heading))
+        half = cfg.route_length * 0.5
+        robot_start = (-half * u[0], -half * u[1])
+        robot_goal = (half * u[0], half * u[1])
+        k_max = cfg.route_patches
+        centres = [
+            (
+                robot_start[0] + f * cfg.route_length * u[0],
+                robot_start[1] + f * cfg.route_length * u[1],
+            )
+            for f in ((k + 1) / (k_max + 1) for k in range(k_max))
+        ]
+    else:
+        robot_start = (0.0, -cfg.circle_radius)
+        robot_goal = (0.0, cfg.circle_radius)
+        centres = [(0.0, 0.0)]
     # Placed agents: positions, goals, radii (robot first, as CrowdNav's [self.robot] + humans).
     pos = [robot_start]
     goals = [robot_goal]
-    radii = [float(robot_radius)]
-    r_new = float(obstacle_radius)
+    radii = [cfg.robot_radius]
+    r_new = cfg.obstacle_radius
     rand = rng.random
 
     def clear_of(x: float, y: float, points: list[tuple[float, float]]) -> bool:
         """No placed agent's point closer than ``r_i + r_j + discomfort_dist`` to (x, y)."""
         return not any(
-            math.hypot(x - q[0], y - q[1]) < r_new + ra + discomfort_dist
+            math.hypot(x - q[0], y - q[1]) < r_new + ra + cfg.discomfort_dist
             for q, ra in zip(points, radii, strict=True)
         )
 
-    for _ in range(n):
-        if scenario == "circle-crossing":
-            for _try in range(_MAX_TRIES):
-                angle = rand() * math.pi * 2
-                px = circle_radius * math.cos(angle) + (rand() - 0.5) * obstacle_v_pref
-                py = circle_radius * math.sin(angle) + (rand() - 0.5) * obstacle_v_pref
-                if clear_of(px, py, pos) and clear_of(px, py, goals):
-                    break
-            else:
-                raise ValueError(f"obstacles: cannot place {n} obstacles in {scenario}")
-            gx, gy = -px, -py
+    def circle_crossing(cx: float, cy: float) -> tuple[float, float, float, float]:
+        """CrowdNav's circle-crossing draw around (cx, cy): start and mirrored goal."""
+        for _try in range(_MAX_TRIES):
+            angle = rand() * math.pi * 2
+            px = cx + cfg.circle_radius * math.cos(angle) + (rand() - 0.5) * cfg.obstacle_v_pref
+            py = cy + cfg.circle_radius * math.sin(angle) + (rand() - 0.5) * cfg.obstacle_v_pref
+            if clear_of(px, py, pos) and clear_of(px, py, goals):
+                return px, py, cx - (px - cx), cy - (py - cy)
+        raise ValueError(f"obstacles: cannot place {n} obstacles in {scenario}")
+
+    def square_crossing() -> tuple[float, float, float, float]:
+        sign = -1.0 if rand() > 0.5 else 1.0
+        width = cfg.square_width
+        for _try in range(_MAX_TRIES):
+            px = rand() * width * 0.5 * sign
+            py = (rand() - 0.5) * width
+            if clear_of(px, py, pos):
+                break
         else:
-            sign = -1.0 if rand() > 0.5 else 1.0
-            for _try in range(_MAX_TRIES):
-                px = rand() * square_width * 0.5 * sign
-                py = (rand() - 0.5) * square_width
-                if clear_of(px, py, pos):
-                    break
+            raise ValueError(f"obstacles: cannot place {n} obstacles in {scenario}")
+        for _try in range(_MAX_TRIES):
+            gx = rand() * width * 0.5 * -sign
+            gy = (rand() - 0.5) * width
+            if clear_of(gx, gy, goals):
+                return px, py, gx, gy
+        raise ValueError(f"obstacles: cannot place {n} obstacle goals in {scenario}")
+
+    for cx, cy in centres:
+        for _ in range(n):
+            if scenario == "square-crossing":
+                px, py, gx, gy = square_crossing()
             else:
-                raise ValueError(f"obstacles: cannot place {n} obstacles in {scenario}")
-            for _try in range(_MAX_TRIES):
-                gx = rand() * square_width * 0.5 * -sign
-                gy = (rand() - 0.5) * square_width
-                if clear_of(gx, gy, goals):
-                    break
-            else:
-                raise ValueError(f"obstacles: cannot place {n} obstacle goals in {scenario}")
-        pos.append((float(px), float(py)))
-        goals.append((float(gx), float(gy)))
-        radii.append(r_new)
+                px, py, gx, gy = circle_crossing(cx, cy)
+            pos.append((float(px), float(py)))
+            goals.append((float(gx), float(gy)))
+            radii.append(r_new)
+    total = len(pos) - 1
     return Case(
         scenario=scenario,
         robot_start=robot_start,
@@ -255,9 +372,9 @@ def sample_case(
         obstacle_starts=tuple(pos[1:]),
         obstacle_goals=tuple(goals[1:]),
         obstacle_radii=tuple(radii[1:]),
-        obstacle_v_pref=(float(obstacle_v_pref),) * n,
-        robot_radius=float(robot_radius),
-        robot_v_pref=float(robot_v_pref),
+        obstacle_v_pref=(cfg.obstacle_v_pref,) * total,
+        robot_radius=cfg.robot_radius,
+        robot_v_pref=cfg.robot_v_pref,
         origin=origin,
     )
 
@@ -279,21 +396,23 @@ def make_cases(
     seed: int = 0,
     *,
     start: int = 0,
-    **params: float,
+    spawn: SpawnConfig | None = None,
+    **options: float,
 ) -> list[Case]:
     """``n_cases`` reproducible cases (indices ``start .. start + n_cases - 1``) of one split.
 
-    ``params`` are :func:`sample_case`'s keyword options (radii, v_pref, circle_radius,
-    square_width, discomfort_dist). Same arguments, same cases; different splits never share a
-    random stream (module docstring).
+    ``spawn`` and ``options`` as in :func:`sample_case` (``options`` replace single fields of
+    ``spawn``). Same arguments, same cases; different splits never share a random stream
+    (module docstring).
     """
     scenario = check_scenario(scenario)
     check_obstacles(obstacles)
     if int(n_cases) < 0:
         raise ValueError(f"n_cases: expected >= 0, got {n_cases}")
+    cfg = SpawnConfig.build(spawn, **options)
     out = []
     for i in range(int(start), int(start) + int(n_cases)):
         rng = case_rng(seed, split, i)
         origin = {"seed": int(seed), "split": split, "index": i}
-        out.append(sample_case(rng, scenario, obstacles, origin=origin, **params))
+        out.append(sample_case(rng, scenario, obstacles, spawn=cfg, origin=origin))
     return out

@@ -17,6 +17,11 @@ Typical use (also what the MAVLink mock autopilot and the viewer do)::
         crowd.step(robot_pos, robot_vel)      # plan from the current state, then move
         crowd.positions, crowd.velocities     # (n, 2) float64, world frame
 
+With ``round_trip`` (the long-route scenario's patches), an obstacle that comes within its
+radius of its goal turns around: its goal becomes the point it started from, so the patch keeps
+crossing the route for as long as the episode lasts. CrowdNav's obstacles stop at their goal
+(the arena scenarios).
+
 The env needs the planned velocities *before* the move (for its swept collision check), so it
 calls :meth:`plan` and :meth:`advance` separately; :meth:`step` is the two together.
 """
@@ -37,6 +42,8 @@ TIME_HORIZON_OBST = 5.0
 RADIUS_MARGIN = 0.01
 #: Max speed CrowdNav's ORCA assumes for the *other* agents of a simulator.
 OTHERS_MAX_SPEED = 1.0
+#: Scenarios whose obstacles walk back and forth (:class:`ObstacleCrowd`'s ``round_trip``).
+ROUND_TRIP_SCENARIOS = frozenset({"long-route"})
 
 
 def preferred_velocity(goal_minus_pos: np.ndarray, v_pref: float) -> np.ndarray:
@@ -62,6 +69,8 @@ class ObstacleCrowd:
 
     ``robot_visible``: whether obstacles see the robot (CrowdNav default: invisible). The robot's
     state is passed to :meth:`plan` / :meth:`step` each tick; ``robot_radius`` is its radius.
+    ``round_trip``: obstacles walk back and forth between start and goal (module docstring);
+    default False, CrowdNav's stop at the goal.
     """
 
     def __init__(
@@ -74,10 +83,14 @@ class ObstacleCrowd:
         time_step: float = 0.25,
         robot_visible: bool = False,
         robot_radius: float = 0.3,
+        round_trip: bool = False,
     ) -> None:
         self.positions = np.array(starts, dtype=np.float64).reshape(-1, 2)
         n = self.positions.shape[0]
         self.goals = np.array(goals, dtype=np.float64).reshape(n, 2)
+        self.round_trip = bool(round_trip)
+        # The turn-around points of round trips: swapped with ``goals`` on arrival.
+        self._returns = self.positions.copy()
         self.radii = np.broadcast_to(np.asarray(radii, dtype=np.float64), (n,)).copy()
         self.v_pref = np.broadcast_to(np.asarray(v_pref, dtype=np.float64), (n,)).copy()
         self.velocities = np.zeros((n, 2), dtype=np.float64)
@@ -93,6 +106,7 @@ class ObstacleCrowd:
     def from_case(
         cls, case: Case, *, time_step: float = 0.25, robot_visible: bool = False
     ) -> ObstacleCrowd:
+        """The case's obstacles; round trips in the scenarios of :data:`ROUND_TRIP_SCENARIOS`."""
         starts, goals, radii, v_pref = case.obstacle_arrays()
         return cls(
             starts,
@@ -102,6 +116,7 @@ class ObstacleCrowd:
             time_step=time_step,
             robot_visible=robot_visible,
             robot_radius=case.robot_radius,
+            round_trip=case.scenario in ROUND_TRIP_SCENARIOS,
         )
 
     @property
@@ -199,6 +214,10 @@ class ObstacleCrowd:
         step = self.time_step if dt is None else float(dt)
         self.velocities[:] = self.planned
         self.positions += self.planned * step
+        if self.round_trip and self.n:
+            turn = self.reached_goal()
+            if turn.any():
+                self.goals[turn], self._returns[turn] = self._returns[turn], self.goals[turn]
 
     def step(
         self,

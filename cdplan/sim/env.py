@@ -17,6 +17,11 @@ with robot velocity ``v``:
 4. everyone moves, ``p += v dt`` (also on the last step), and time advances by ``dt``.
 
 Success and collision end the episode as ``terminated``; a timeout as ``truncated``.
+
+**Time limit.** 25 s in the arena scenarios (CrowdNav's). In long-route it scales with the
+route: ``25 + 1.5 * |goal - start| / v_pref`` s per case (:func:`route_time_limit`), i.e. the
+arena's allowance plus half as long again as driving the route straight. An explicit
+``time_limit`` overrides both.
 """
 
 from __future__ import annotations
@@ -28,12 +33,25 @@ import numpy as np
 from gymnasium import spaces
 
 from ..runtime._actions import N_ACTIONS, action_set
-from .cases import Case, check_obstacles, check_scenario, sample_case
+from ..runtime._observation import Observation
+from .cases import Case, SpawnConfig, check_obstacles, check_scenario, sample_case
 from .crowd import ObstacleCrowd
 
 OUTCOMES = ("success", "collision", "timeout")
 COLLISION_CHECKS = ("moving", "crowdnav")
 ACTION_MODES = ("velocity", "discrete")
+#: CrowdNav's episode time limit (s), the arena scenarios' default.
+ARENA_TIME_LIMIT = 25.0
+#: Long-route allowance per second of straight driving (module docstring).
+ROUTE_TIME_FACTOR = 1.5
+
+
+def route_time_limit(route_length: float, v_pref: float) -> float:
+    """Long-route time limit (s): ``ARENA_TIME_LIMIT + ROUTE_TIME_FACTOR * route_length /
+    v_pref`` (``route_length`` in m, ``v_pref`` in m/s, > 0)."""
+    if not v_pref > 0:
+        raise ValueError(f"v_pref: expected > 0 m/s for a long-route time limit, got {v_pref}")
+    return ARENA_TIME_LIMIT + ROUTE_TIME_FACTOR * float(route_length) / float(v_pref)
 
 
 def swept_distances(
@@ -57,20 +75,36 @@ def swept_distances(
     return np.hypot(closest[:, 0], closest[:, 1]) - radius_sum
 
 
+def padding_for(
+    scenario: str, obstacles: int | tuple[int, int], spawn: SpawnConfig | None = None
+) -> int:
+    """The largest obstacle count of a drawn case: the count's upper bound, times
+    ``spawn.route_patches`` in long-route (the count is per patch there)."""
+    high = check_obstacles(obstacles)[1]
+    if check_scenario(scenario) == "long-route":
+        return high * (spawn or SpawnConfig()).route_patches
+    return high
+
+
 class CrowdNavEnv(gym.Env):
-    """CrowdNav's circle-/square-crossing crowd with ORCA obstacles.
+    """CrowdNav's circle-/square-crossing crowd with ORCA obstacles, and the long-route scenario.
 
     Options (keyword arguments; defaults are CrowdNav's):
 
-    * ``scenario``: ``"circle-crossing"`` or ``"square-crossing"``;
-    * ``obstacles``: an int, or an inclusive ``(low, high)`` range drawn per episode;
-    * ``max_obstacles``: padding size of the observation (default: the largest count);
+    * ``scenario``: a name of :data:`cdplan.sim.SCENARIOS` (``"circle-crossing"``,
+      ``"square-crossing"``, ``"long-route"``);
+    * ``obstacles``: an int, or an inclusive ``(low, high)`` range drawn per episode (per
+      patch in long-route);
+    * ``max_obstacles``: padding size of the observation (default: the largest count, times
+      ``route_patches`` in long-route);
     * ``robot_visible``: whether obstacles see (and avoid) the robot (default False);
-    * ``time_step`` 0.25 s, ``time_limit`` 25 s, ``robot_radius`` / ``obstacle_radius`` 0.3 m,
-      ``v_pref`` (robot) / ``obstacle_v_pref`` 1 m/s, ``circle_radius`` 4 m,
-      ``square_width`` 10 m;
-    * rewards: ``success_reward`` 1, ``collision_penalty`` -0.25, ``discomfort_dist`` 0.2 m,
-      ``discomfort_penalty_factor`` 0.5;
+    * ``time_step`` 0.25 s; ``time_limit``: None = the scenario's rule (module docstring);
+    * ``spawn``: a :class:`~cdplan.sim.cases.SpawnConfig` (sizes, speeds, geometry). The
+      per-field options ``robot_radius`` / ``obstacle_radius`` 0.3 m, ``v_pref`` (robot) /
+      ``obstacle_v_pref`` 1 m/s, ``circle_radius`` 4 m, ``square_width`` 10 m and
+      ``discomfort_dist`` 0.2 m replace single fields of it (None = keep);
+    * rewards: ``success_reward`` 1, ``collision_penalty`` -0.25, ``discomfort_dist`` (the
+      spawn's), ``discomfort_penalty_factor`` 0.5;
     * ``action_mode``: ``"velocity"`` (a (2,) world-frame velocity in m/s; its norm is capped at
       ``v_pref``) or ``"discrete"`` (an index into the 81-action set of
       :mod:`cdplan.runtime._actions`);
@@ -100,16 +134,17 @@ class CrowdNavEnv(gym.Env):
         max_obstacles: int | None = None,
         robot_visible: bool = False,
         time_step: float = 0.25,
-        time_limit: float = 25.0,
-        robot_radius: float = 0.3,
-        obstacle_radius: float = 0.3,
-        v_pref: float = 1.0,
-        obstacle_v_pref: float = 1.0,
-        circle_radius: float = 4.0,
-        square_width: float = 10.0,
+        time_limit: float | None = None,
+        spawn: SpawnConfig | None = None,
+        robot_radius: float | None = None,
+        obstacle_radius: float | None = None,
+        v_pref: float | None = None,
+        obstacle_v_pref: float | None = None,
+        circle_radius: float | None = None,
+        square_width: float | None = None,
         success_reward: float = 1.0,
         collision_penalty: float = -0.25,
-        discomfort_dist: float = 0.2,
+        discomfort_dist: float | None = None,
         discomfort_penalty_factor: float = 0.5,
         action_mode: str = "velocity",
         collision_check: str = "moving",
@@ -118,28 +153,30 @@ class CrowdNavEnv(gym.Env):
         super().__init__()
         self.scenario = check_scenario(scenario)
         self.obstacles = check_obstacles(obstacles)
-        high = self.obstacles[1]
+        # The one place the per-field options become the SpawnConfig.
+        self.spawn = SpawnConfig.build(
+            spawn,
+            robot_radius=robot_radius,
+            robot_v_pref=v_pref,
+            obstacle_radius=obstacle_radius,
+            obstacle_v_pref=obstacle_v_pref,
+            circle_radius=circle_radius,
+            square_width=square_width,
+            discomfort_dist=discomfort_dist,
+        )
+        high = padding_for(self.scenario, self.obstacles, self.spawn)
         self.max_obstacles = high if max_obstacles is None else int(max_obstacles)
         if self.max_obstacles < high:
             raise ValueError(
-                f"max_obstacles: expected >= {high} (the largest obstacle count), "
+                f"max_obstacles: expected >= {high} (the largest obstacle count of a case), "
                 f"got {max_obstacles}"
             )
         for name, value in (
             ("time_step", time_step),
-            ("time_limit", time_limit),
+            ("time_limit", 1.0 if time_limit is None else time_limit),
         ):
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"{name}: expected a finite value > 0, got {value}")
-        for name, value in (
-            ("robot_radius", robot_radius),
-            ("obstacle_radius", obstacle_radius),
-            ("v_pref", v_pref),
-            ("obstacle_v_pref", obstacle_v_pref),
-            ("discomfort_dist", discomfort_dist),
-        ):
-            if not np.isfinite(value) or value < 0:
-                raise ValueError(f"{name}: expected a finite value >= 0, got {value}")
         if action_mode not in ACTION_MODES:
             raise ValueError(
                 f"action_mode: expected one of {list(ACTION_MODES)}, got {action_mode!r}"
@@ -154,16 +191,20 @@ class CrowdNavEnv(gym.Env):
         self.render_mode = None
         self.robot_visible = bool(robot_visible)
         self.time_step = float(time_step)
-        self.time_limit = float(time_limit)
-        self.robot_radius = float(robot_radius)
-        self.obstacle_radius = float(obstacle_radius)
-        self.v_pref = float(v_pref)
-        self.obstacle_v_pref = float(obstacle_v_pref)
-        self.circle_radius = float(circle_radius)
-        self.square_width = float(square_width)
+        self._time_limit_option = None if time_limit is None else float(time_limit)
+        sp = self.spawn
+        # Flat copies of the spawn fields: read by callers that predate SpawnConfig.
+        self.robot_radius = sp.robot_radius
+        self.obstacle_radius = sp.obstacle_radius
+        self.v_pref = sp.robot_v_pref
+        self.obstacle_v_pref = sp.obstacle_v_pref
+        self.circle_radius = sp.circle_radius
+        self.square_width = sp.square_width
+        self.discomfort_dist = sp.discomfort_dist
+        #: The current episode's limit (s); before the first reset, the configured route's.
+        self.time_limit = self._episode_time_limit(sp.route_length, sp.robot_v_pref)
         self.success_reward = float(success_reward)
         self.collision_penalty = float(collision_penalty)
-        self.discomfort_dist = float(discomfort_dist)
         self.discomfort_penalty_factor = float(discomfort_penalty_factor)
         self.action_mode = action_mode
         self.collision_check = collision_check
@@ -208,17 +249,17 @@ class CrowdNavEnv(gym.Env):
         """Simulated time since reset (s)."""
         return self.steps * self.time_step
 
-    def case_params(self) -> dict[str, float]:
-        """The :func:`~cdplan.sim.cases.sample_case` options this env draws its cases with."""
-        return {
-            "robot_radius": self.robot_radius,
-            "robot_v_pref": self.v_pref,
-            "obstacle_radius": self.obstacle_radius,
-            "obstacle_v_pref": self.obstacle_v_pref,
-            "circle_radius": self.circle_radius,
-            "square_width": self.square_width,
-            "discomfort_dist": self.discomfort_dist,
-        }
+    def case_params(self) -> dict[str, float | int]:
+        """The spawn parameters this env draws its cases with (``self.spawn`` as a dict)."""
+        return self.spawn.to_dict()
+
+    def _episode_time_limit(self, route_length: float, v_pref: float) -> float:
+        """The explicit ``time_limit``, else the scenario's rule (module docstring)."""
+        if self._time_limit_option is not None:
+            return self._time_limit_option
+        if self.scenario == "long-route":
+            return route_time_limit(route_length, v_pref)
+        return ARENA_TIME_LIMIT
 
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(
@@ -228,7 +269,7 @@ class CrowdNavEnv(gym.Env):
         options = options or {}
         case = options.get("case")
         if case is None:
-            case = sample_case(self.np_random, self.scenario, self.obstacles, **self.case_params())
+            case = sample_case(self.np_random, self.scenario, self.obstacles, spawn=self.spawn)
         elif not isinstance(case, Case):
             raise ValueError(f"options['case']: expected a Case, got {type(case).__name__}")
         if case.n_obstacles > self.max_obstacles:
@@ -247,6 +288,8 @@ class CrowdNavEnv(gym.Env):
         self._case_v_pref = float(case.robot_v_pref)
         self._radius_sum = self.crowd.radii + self._case_radius
         self._actions = action_set(self._case_v_pref)
+        route = float(np.hypot(*(self.goal - self.robot_pos)))
+        self.time_limit = self._episode_time_limit(route, self._case_v_pref)
         self.steps = 0
         self.outcome = None
         if self.crowd.n:
@@ -324,24 +367,27 @@ class CrowdNavEnv(gym.Env):
             v *= self._case_v_pref / speed
         return v
 
-    def _observation(self) -> dict[str, np.ndarray]:
+    def observation(self) -> Observation:
+        """The current observation as a :class:`cdplan.runtime.Observation` (only real rows).
+
+        ``step`` and ``reset`` return its mapping layout, ``to_dict(max_obstacles)``.
+        """
         crowd = self.crowd
-        n = crowd.n
-        obst = np.zeros((self.max_obstacles, 5), dtype=np.float32)
-        obst[:n, 0:2] = crowd.positions
-        obst[:n, 2:4] = crowd.velocities
-        obst[:n, 4] = crowd.radii
-        mask = np.zeros(self.max_obstacles, dtype=np.int8)
-        mask[:n] = 1
-        return {
-            "robot_pos": self.robot_pos.astype(np.float32),
-            "robot_vel": self.robot_vel.astype(np.float32),
-            "goal": self.goal.astype(np.float32),
-            "v_pref": np.array([self._case_v_pref], dtype=np.float32),
-            "radius": np.array([self._case_radius], dtype=np.float32),
-            "obstacles": obst,
-            "obstacle_mask": mask,
-        }
+        if crowd is None:
+            raise RuntimeError("observation: call reset() first")
+        obstacles = np.concatenate([crowd.positions, crowd.velocities, crowd.radii[:, None]], 1)
+        # The env's state is valid by construction: skip Observation.create's checks (per step).
+        return Observation(
+            robot_pos=self.robot_pos,
+            robot_vel=self.robot_vel,
+            goal=self.goal,
+            v_pref=self._case_v_pref,
+            radius=self._case_radius,
+            obstacles=obstacles,
+        )
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        return self.observation().to_dict(self.max_obstacles)
 
     def _info(self) -> dict[str, Any]:
         return {"outcome": self.outcome, "min_distance": self.min_distance, "time": self.time}

@@ -18,7 +18,7 @@ import numpy as np
 
 from .attack import Attack, PositionAttack
 from .cases import Case
-from .env import CrowdNavEnv
+from .env import CrowdNavEnv, padding_for
 from .policies import ORCAPolicy, Policy
 
 GAMMA = 0.9
@@ -55,9 +55,10 @@ def _env_for(cases: Sequence[Case], env_kwargs: Mapping[str, Any] | None) -> Cro
     kw = dict(env_kwargs or {})
     n_max = max((c.n_obstacles for c in cases), default=0)
     kw.setdefault("scenario", cases[0].scenario if cases else "circle-crossing")
-    if "obstacles" not in kw:
-        kw["obstacles"] = n_max
-    kw.setdefault("max_obstacles", max(n_max, int(np.max(kw["obstacles"]))))
+    # Every episode replays a case: the obstacle spec only sets the padding.
+    kw.setdefault("obstacles", 0)
+    pad = padding_for(kw["scenario"], kw["obstacles"], kw.get("spawn"))
+    kw.setdefault("max_obstacles", max(n_max, pad))
     return CrowdNavEnv(**kw)
 
 

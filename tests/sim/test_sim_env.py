@@ -27,19 +27,20 @@ def _check(env):
         {"obstacles": 0},
         {"scenario": "square-crossing", "action_mode": "discrete"},
         {"robot_visible": True, "obstacles": 3},
+        {"scenario": "long-route", "obstacles": (1, 5)},
+        {"scenario": "long-route", "obstacles": 2, "action_mode": "discrete"},
     ],
 )
 def test_check_env(kwargs):
     _check(CrowdNavEnv(**kwargs))
 
 
-@pytest.mark.parametrize("env_id", sorted(ENV_IDS.values()))
-def test_registered_ids(env_id):
+@pytest.mark.parametrize(("scenario", "env_id"), sorted(ENV_IDS.items()))
+def test_registered_ids(scenario, env_id):
     env = gym.make(env_id, obstacles=4)
     _check(env.unwrapped)
     obs, _info = env.reset(seed=1)
     assert env.observation_space.contains(obs)
-    scenario = "circle-crossing" if "Circle" in env_id else "square-crossing"
     assert env.unwrapped.scenario == scenario
     env.close()
 
