@@ -26,11 +26,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="bundled planner (cd-lstm-rl, lstm-rl), path to a .onnx planner, a run directory "
         "holding model.onnx, or a baseline (orca, straight); LABEL=MODEL sets its label",
     )
+    from cdplan._scenarios import SCENARIOS  # the registry; dependency-free
+
     p.add_argument(
         "--scenario",
-        choices=["circle-crossing", "square-crossing"],
-        default="circle-crossing",
-        help="crowd scenario (default circle-crossing)",
+        choices=SCENARIOS,
+        default=SCENARIOS[0],
+        help=f"crowd scenario (default {SCENARIOS[0]})",
     )
     p.add_argument(
         "--obstacles",

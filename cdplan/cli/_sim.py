@@ -26,9 +26,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "seeded case set and print success / collision / timeout rates, nav time and reward.",
     )
     p.add_argument("--policy", choices=["orca", "straight"], default="orca")
-    p.add_argument(
-        "--scenario", choices=["circle-crossing", "square-crossing"], default="circle-crossing"
-    )
+    from cdplan._scenarios import SCENARIOS  # the registry; dependency-free
+
+    p.add_argument("--scenario", choices=SCENARIOS, default=SCENARIOS[0])
     p.add_argument(
         "--obstacles", default="5", help="obstacle count (5) or inclusive range (1-10); default 5"
     )

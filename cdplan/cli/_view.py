@@ -30,10 +30,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; next free if taken)")
+    from cdplan._scenarios import SCENARIOS  # the registry; dependency-free
+
     p.add_argument(
         "--scenario",
-        default="circle-crossing",
-        help="circle-crossing or square-crossing (default circle-crossing)",
+        choices=SCENARIOS,
+        default=SCENARIOS[0],
+        help=f"crowd scenario (default {SCENARIOS[0]})",
     )
     p.add_argument("--obstacles", type=int, default=5, help="obstacle count (default 5)")
     p.add_argument("--seed", type=int, default=0, help="case-set seed (default 0)")

@@ -119,7 +119,10 @@ class TestSet:
 
     @property
     def max_obstacles(self) -> int:
-        return self.obstacles[1] if isinstance(self.obstacles, tuple) else int(self.obstacles)
+        """The largest obstacle count of a case (per patch times the patches in long-route)."""
+        from cdplan.sim.env import padding_for
+
+        return padding_for(self.scenario, self.obstacles)
 
     def make_cases(self, start: int | None = None, stop: int | None = None) -> list[Any]:
         """Cases of this set with indices ``[start, stop)`` (default: the whole set)."""

@@ -19,6 +19,7 @@ from typing import Any
 
 import viser
 
+from .._scenarios import SCENARIOS
 from ._episode import TrackMetrics
 from ._live import CaseSpec, available_planners, live_model
 from ._model import ViewerModel
@@ -108,7 +109,7 @@ class ViewerApp:
             g["metrics"] = gui.add_markdown("")
         with gui.add_folder("Case"):
             g["scenario"] = gui.add_dropdown(
-                "Scenario", ("circle-crossing", "square-crossing"), initial_value=self.spec.scenario
+                "Scenario", SCENARIOS, initial_value=self.spec.scenario
             )
             g["obstacles"] = gui.add_slider(
                 "Obstacles",

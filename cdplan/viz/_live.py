@@ -173,7 +173,15 @@ def live_model(
     if not 1 <= len(planners) <= 2:
         raise ValueError(f"planners: expected one or two (compare mode), got {list(planners)}")
     kwargs = dict(env_kwargs or {})
-    (case,) = make_cases(spec.scenario, 1, spec.obstacles, spec.split, spec.seed, start=spec.index)
+    (case,) = make_cases(
+        spec.scenario,
+        1,
+        spec.obstacles,
+        spec.split,
+        spec.seed,
+        start=spec.index,
+        spawn=kwargs.get("spawn"),  # e.g. a long route's length and patches
+    )
     runners = []
     for name in planners:
         env = CrowdNavEnv(spec.scenario, spec.obstacles, **kwargs)

@@ -23,6 +23,7 @@ import socket
 import threading
 from pathlib import Path
 
+import numpy as np
 import viser
 
 from ._episode import Episode, write_atomic
@@ -48,10 +49,22 @@ def episode_log_path(recording: str | os.PathLike[str]) -> Path:
 
 
 def set_camera(server: viser.ViserServer, episode: Episode) -> None:
-    """Point new clients' camera at the case from behind the robot's start, looking ahead."""
-    start = episode.tracks[0].frames[0].robot_pos if episode.tracks[0].frames else (0.0, -4.0)
-    server.initial_camera.position = (float(start[0]), float(start[1]) - 3.5, 6.5)
-    server.initial_camera.look_at = (0.0, 0.0, 0.0)
+    """Point new clients' camera at the case from behind the robot's start, looking ahead.
+
+    The camera stands 3.5 m behind the start (against the start-to-goal heading), 6.5 m up, and
+    looks at the point 4 m ahead of the start (the goal if nearer). In the arena (start
+    (0, -4), goal (0, 4)) that is the centre; on a long route it is the first stretch, not the
+    far-away middle.
+    """
+    track = episode.tracks[0]
+    start = np.asarray(track.frames[0].robot_pos if track.frames else (0.0, -4.0), np.float64)
+    ahead = np.asarray(track.goal, np.float64) - start
+    dist = float(np.hypot(ahead[0], ahead[1]))
+    u = ahead / dist if dist > 1e-9 else np.array([0.0, 1.0])
+    eye = start - 3.5 * u
+    target = start + min(4.0, dist) * u
+    server.initial_camera.position = (float(eye[0]), float(eye[1]), 6.5)
+    server.initial_camera.look_at = (float(target[0]), float(target[1]), 0.0)
     server.initial_camera.up = (0.0, 0.0, 1.0)
 
 

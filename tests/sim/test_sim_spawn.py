@@ -146,3 +146,16 @@ def test_long_route_pedestrians_walk_back_and_forth():
     assert targets[0] == "goal" and turns >= 3  # there, back, there again
     arena = ObstacleCrowd.from_case(make_cases("circle-crossing", 1, 1, "test", 0)[0])
     assert not arena.round_trip
+
+
+def test_commands_list_the_registered_scenarios():
+    import argparse
+
+    from cdplan.cli import build_parser
+    from cdplan.sim import ENV_IDS, SCENARIOS
+
+    assert SCENARIOS == tuple(ENV_IDS) and "long-route" in SCENARIOS
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for command in ("sim", "eval", "view"):
+        (scenario,) = [a for a in sub.choices[command]._actions if a.dest == "scenario"]
+        assert tuple(scenario.choices) == SCENARIOS and scenario.default == "circle-crossing"

@@ -135,3 +135,24 @@ def test_attacked_ticks_show_the_perceived_position(server):
         assert marker.visible == (f.perceived_pos is not None)
         if f.perceived_pos is not None:
             np.testing.assert_allclose(marker.position[:2], f.perceived_pos, atol=1e-5)
+
+
+def test_ground_and_camera_fit_a_200_m_route(server):
+    from cdplan.sim import SpawnConfig
+    from cdplan.viz._recording import set_camera
+
+    spawn = SpawnConfig(route_length=200.0)
+    model = live_model(
+        CaseSpec(scenario="long-route", obstacles=2), ["straight"], env_kwargs={"spawn": spawn}
+    )
+    episode = model.episode
+    start, goal = episode.tracks[0].frames[0].robot_pos, episode.tracks[0].goal
+    assert np.hypot(*(goal - start)) == pytest.approx(200.0)
+    view = SceneView(server)
+    view.setup(episode)
+    half = view.handles["grid"].width / 2
+    assert half >= float(np.max(np.abs([*start, *goal]))) + 0.3  # the whole route on the ground
+    set_camera(server, episode)
+    u = (goal - start) / 200.0
+    np.testing.assert_allclose(server.initial_camera.position[:2], start - 3.5 * u, atol=1e-9)
+    np.testing.assert_allclose(server.initial_camera.look_at[:2], start + 4.0 * u, atol=1e-9)
