@@ -21,6 +21,7 @@ import viser
 
 from cdplan.sim import available_models
 
+from .._scenarios import SCENARIOS
 from ._episode import TrackMetrics
 from ._live import CaseSpec, live_model
 from ._model import ViewerModel
@@ -110,7 +111,7 @@ class ViewerApp:
             g["metrics"] = gui.add_markdown("")
         with gui.add_folder("Case"):
             g["scenario"] = gui.add_dropdown(
-                "Scenario", ("circle-crossing", "square-crossing"), initial_value=self.spec.scenario
+                "Scenario", SCENARIOS, initial_value=self.spec.scenario
             )
             g["obstacles"] = gui.add_slider(
                 "Obstacles",
