@@ -88,8 +88,7 @@ def test_new_episode_from_the_gui_fields(app, tmp_path):
     g["planner"].value = ONNX_CHOICE
     g["planner_path"].value = str(tmp_path / "nope.onnx")
     app.new_episode_from_gui()
-    assert "**Error:** planner: expected a bundled planner" in g["status"].content
-    assert "nope.onnx' (no such file or directory)" in g["status"].content
+    assert g["status"].content == f"**Error:** planner: no such file {str(tmp_path / 'nope.onnx')!r}"
     assert app.model is old
 
 

@@ -84,7 +84,7 @@ def test_bad_planner_and_case_inputs_raise_clear_errors(tmp_path):
     missing = str(tmp_path / "missing.onnx")
     with pytest.raises(
         ValueError,
-        match=re.escape(f"an .onnx file or a run directory holding model.onnx, got {missing!r}"),
+        match=re.escape(f"planner: no such file {missing!r}"),
     ):
         live_model(CaseSpec(), ["orca", missing])
     with pytest.raises(ValueError, match=r"planners: expected one or two"):
