@@ -88,7 +88,8 @@ def test_new_episode_from_the_gui_fields(app, tmp_path):
     g["planner"].value = ONNX_CHOICE
     g["planner_path"].value = str(tmp_path / "nope.onnx")
     app.new_episode_from_gui()
-    assert g["status"].content == f"**Error:** planner: no such file {str(tmp_path / 'nope.onnx')!r}"
+    missing = str(tmp_path / "nope.onnx")
+    assert g["status"].content == f"**Error:** planner: no such file {missing!r}"
     assert app.model is old
 
 
