@@ -1,0 +1,67 @@
+"""The bundled planners' decisions on recorded simulator ticks are pinned (golden fixture).
+
+``tests/runtime/data/golden_bundled.npz`` was written by ``tools/record_golden.py`` with the
+runtime as it was before its input packing was rewritten: observations of 9 seeded
+circle-crossing episodes (0..10 obstacles) and, for both bundled models, each tick's action,
+velocity and q. Replaying them through ``Planner.step`` (reset at each episode start) must give
+the same action and velocity on every tick and q within 1e-5. Base install only: the fixture
+holds the observations, no simulator or torch is needed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdplan.runtime import Observation, Planner, bundled_model_path
+
+GOLDEN = Path(__file__).parent / "data" / "golden_bundled.npz"
+MODELS = ("cd-lstm-rl", "lstm-rl")
+
+
+def golden_ticks() -> tuple[dict[str, np.ndarray], list[Observation]]:
+    """The fixture's arrays and its ticks as observations, in recording order."""
+    with np.load(GOLDEN, allow_pickle=False) as f:
+        d = {k: f[k] for k in f.files}
+    ends = np.cumsum(d["n_obstacles"])
+    rows = np.split(d["obstacles"], ends[:-1])
+    obs = [
+        Observation.create(
+            robot_pos=d["robot_pos"][t],
+            robot_vel=d["robot_vel"][t],
+            goal=d["goal"][t],
+            v_pref=d["v_pref"][t],
+            radius=d["radius"][t],
+            obstacles=rows[t],
+        )
+        for t in range(d["episode_start"].size)
+    ]
+    return d, obs
+
+
+def test_fixture_covers_open_space_and_crowds():
+    d, obs = golden_ticks()
+    counts = {o.n_obstacles for o in obs}
+    assert 0 in counts and 10 in counts and len(obs) >= 300
+    assert int(d["episode_start"].sum()) >= 5 and bool(d["episode_start"][0])
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_step_replays_the_recorded_decisions(model):
+    if not bundled_model_path(model).is_file():
+        pytest.skip(f"bundled model {model!r} not installed")
+    d, obs = golden_ticks()
+    planner = Planner.load(model)
+    actions, velocities, qs = [], [], []
+    for start, o in zip(d["episode_start"], obs, strict=True):
+        if start:
+            planner.reset()
+        cmd = planner.step(o, return_q=True)
+        actions.append(cmd.action)
+        velocities.append(cmd.velocity)
+        qs.append(cmd.q)
+    np.testing.assert_array_equal(np.array(actions), d[f"{model}/action"])
+    np.testing.assert_array_equal(np.array(velocities), d[f"{model}/velocity"])
+    np.testing.assert_allclose(np.array(qs), d[f"{model}/q"], rtol=0, atol=1e-5)
