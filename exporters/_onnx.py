@@ -18,8 +18,14 @@ from pathlib import Path
 from typing import Any
 
 from cdplan._version import __version__
-from cdplan.runtime._model_spec import METADATA_KEY, OUTPUT_NAMES, ModelSpec, graph_input_names
-from cdplan.runtime._spec import StateSpec
+from cdplan.runtime import (
+    METADATA_KEY,
+    OUTPUT_NAMES,
+    ModelSpec,
+    StateSpec,
+    graph_input_names,
+    lag_suffix,
+)
 
 #: Shapes of the example inputs used for tracing; not 0/1 so nothing gets specialised on them.
 _TRACE_BATCH = 2
@@ -99,12 +105,11 @@ def example_inputs(spec: StateSpec, *, batch: int, rows: int, seed: int = 0) -> 
 
 
 def _dynamic_axes(spec: StateSpec, fixed_obstacles: int | None) -> dict[str, dict[int, str]]:
-    axes: dict[str, dict[int, str]] = {}
-    for name in graph_input_names(spec):
-        axes[name] = {0: "batch"}
-        if fixed_obstacles is None and name.startswith("obstacle"):
-            suffix = name.rsplit("_lag", 1)[1] if "_lag" in name else ""
-            axes[name][1] = f"n_obstacles{'_lag' + suffix if suffix else ''}"
+    axes: dict[str, dict[int, str]] = {name: {0: "batch"} for name in graph_input_names(spec)}
+    if fixed_obstacles is None:
+        for suffix in ("", *map(lag_suffix, spec.history_obs_lags)):
+            for name in ("obstacles", "obstacle_mask"):
+                axes[name + suffix][1] = "n_obstacles" + suffix
     for name in OUTPUT_NAMES:
         axes[name] = {0: "batch"}
     return axes

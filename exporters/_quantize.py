@@ -16,7 +16,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from cdplan.runtime._model_spec import METADATA_KEY, ModelSpec
+from cdplan.runtime import METADATA_KEY, ModelSpec
 
 from ._onnx import atomic_write_bytes, set_spec_metadata
 

@@ -13,8 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdplan.runtime import HistoryBuffer, Observation, StateSpec, action_set
-from cdplan.runtime._model_spec import graph_input_names
+from cdplan.runtime import (
+    HistoryBuffer,
+    Observation,
+    StateSpec,
+    action_set,
+    history_of,
+    pack_inputs,
+)
 
 
 @dataclass(frozen=True)
@@ -85,10 +91,7 @@ def sim_samples(
     from cdplan.sim import CrowdNavEnv
 
     rng = np.random.default_rng(seed)
-    hist = HistoryBuffer(
-        max_obs_lag=max(spec.history_obs_lags, default=0),
-        max_action_lag=max(spec.history_action_lags, default=0),
-    )
+    hist = HistoryBuffer.for_decisions(spec)
     env = CrowdNavEnv(scenario=scenario, obstacles=tuple(obstacles), action_mode="velocity")
     out: list[Sample] = []
     episode = 0
@@ -103,14 +106,8 @@ def sim_samples(
                 ticks += 1
                 obs = Observation.create(**raw)
                 hist.begin(obs)
-                out.append(
-                    Sample(
-                        obs=obs,
-                        past_obs=tuple(hist.past_observation(k) for k in spec.history_obs_lags),
-                        past_actions=tuple(hist.past_action(m) for m in spec.history_action_lags),
-                        source="sim",
-                    )
-                )
+                past_obs, past_act = history_of(spec, hist)
+                out.append(Sample(obs=obs, past_obs=past_obs, past_actions=past_act, source="sim"))
                 velocity = action_set(obs.v_pref)[int(rng.integers(0, 81))]
                 hist.push(obs, velocity)
                 raw, _, terminated, truncated, _ = env.step(velocity)
@@ -120,40 +117,13 @@ def sim_samples(
     return out
 
 
-def _put(arrays: dict[str, np.ndarray], i: int, o: Observation, suffix: str) -> None:
-    arrays["robot" + suffix][i] = o.robot_vector()
-    n = o.n_obstacles
-    arrays["obstacles" + suffix][i, :n] = o.obstacles
-    arrays["obstacle_mask" + suffix][i, :n] = 1.0
-
-
 def pack(samples: Sequence[Sample], spec: StateSpec, *, rows: int | None = None) -> dict:
-    """Graph inputs (float32 numpy, keyed by input name) for a batch of samples; obstacles are
-    padded to the batch maximum (or to ``rows`` for a fixed-shape graph) with mask 0."""
-    b = len(samples)
-
-    def width(counts: list[int]) -> int:
-        m = max(counts, default=0)
-        if rows is None:
-            return m
-        if m > rows:
-            raise ValueError(f"rows: a sample has {m} obstacles, more than the fixed {rows}")
-        return rows
-
-    widths = {"": width([s.obs.n_obstacles for s in samples])}
-    for j, k in enumerate(spec.history_obs_lags):
-        widths[f"_lag{k}"] = width([s.past_obs[j].n_obstacles for s in samples])
-    arrays: dict[str, np.ndarray] = {}
-    for suffix, w in widths.items():
-        arrays["robot" + suffix] = np.zeros((b, 8), np.float32)
-        arrays["obstacles" + suffix] = np.zeros((b, w, 5), np.float32)
-        arrays["obstacle_mask" + suffix] = np.zeros((b, w), np.float32)
-    for m in spec.history_action_lags:
-        arrays[f"action_lag{m}"] = np.zeros((b, 2), np.float32)
-    for i, s in enumerate(samples):
-        _put(arrays, i, s.obs, "")
-        for j, k in enumerate(spec.history_obs_lags):
-            _put(arrays, i, s.past_obs[j], f"_lag{k}")
-        for j, m in enumerate(spec.history_action_lags):
-            arrays[f"action_lag{m}"][i] = s.past_actions[j]
-    return {name: arrays[name] for name in graph_input_names(spec)}
+    """Graph inputs for a batch of samples: :func:`cdplan.runtime.pack_inputs` (robot-centred,
+    obstacles padded to the batch maximum or to ``rows`` for a fixed-shape graph)."""
+    return pack_inputs(
+        spec,
+        [s.obs for s in samples],
+        past_observations=[s.past_obs for s in samples],
+        past_actions=[s.past_actions for s in samples],
+        rows=rows,
+    )

@@ -13,6 +13,7 @@ from collections import deque
 import numpy as np
 
 from ._observation import Observation
+from ._spec import StateSpec
 
 
 class HistoryBuffer:
@@ -35,6 +36,14 @@ class HistoryBuffer:
         self._obs: deque[Observation] = deque(maxlen=max(self.max_obs_lag, 1))
         self._actions: deque[np.ndarray] = deque(maxlen=max(self.max_action_lag, 1))
         self._first: Observation | None = None
+
+    @classmethod
+    def for_decisions(cls, spec: StateSpec) -> HistoryBuffer:
+        """A buffer exactly deep enough for the decision-time history inputs of ``spec``."""
+        return cls(
+            max_obs_lag=max(spec.history_obs_lags, default=0),
+            max_action_lag=max(spec.history_action_lags, default=0),
+        )
 
     def reset(self) -> None:
         """Forget everything: the next tick is a first tick."""

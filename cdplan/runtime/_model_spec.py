@@ -22,11 +22,7 @@ training             free-form: scenario, obstacle range, config of the training
 provenance           free-form: cdplan / torch / onnx versions, source checkpoint sha256, date
 ===================  ============================================================================
 
-Graph inputs (see :func:`graph_input_names`): ``robot`` [B, 8] (:data:`ROBOT_COLUMNS`),
-``obstacles`` [B, N, 5], ``obstacle_mask`` [B, N] (float, 1 = real row); then for each lag k in
-``StateSpec.history_obs_lags``: ``robot_lag{k}``, ``obstacles_lag{k}``, ``obstacle_mask_lag{k}``;
-then for each m in ``StateSpec.history_action_lags``: ``action_lag{m}`` [B, 2] (m/s, world frame).
-Outputs: ``q`` [B, 81] float32, ``action`` [B] int64, ``velocity`` [B, 2] float32 (m/s, world).
+Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._layout`.
 """
 
 from __future__ import annotations
@@ -39,13 +35,13 @@ from typing import Any
 import numpy as np
 
 from ._actions import HEADINGS, N_ACTIONS, SPEED_FRACTIONS
+from ._layout import OUTPUT_NAMES, graph_input_names
 from ._spec import StateSpec
 
 METADATA_KEY = "cdplan.spec"
 FORMAT_NAME = "cdplan.planner"
 FORMAT_VERSION = 1
 KNOWN_FORMAT_VERSIONS = (1,)
-OUTPUT_NAMES = ("q", "action", "velocity")
 ACTION_ORDER = "0 = stop; then index = 1 + heading_j * 5 + speed_i (CrowdNav product order)"
 #: The top-level keys of format version 1 (``training`` and ``provenance`` are free-form).
 _TOP_LEVEL_KEYS = frozenset(
@@ -68,15 +64,6 @@ _TOP_LEVEL_KEYS = frozenset(
 )
 #: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
 _ACTION_TOL = 1e-6
-
-
-def graph_input_names(spec: StateSpec) -> tuple[str, ...]:
-    """The exported graph's input names, in order, for a state spec."""
-    names = ["robot", "obstacles", "obstacle_mask"]
-    for k in spec.history_obs_lags:
-        names += [f"robot_lag{k}", f"obstacles_lag{k}", f"obstacle_mask_lag{k}"]
-    names += [f"action_lag{m}" for m in spec.history_action_lags]
-    return tuple(names)
 
 
 def _action_block() -> dict[str, Any]:

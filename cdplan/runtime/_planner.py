@@ -3,7 +3,9 @@
 The exported graph is the whole decision (feature rotation, obstacle ordering, constant-velocity
 lookahead, reward, value network, argmax). The planner only validates the observation, keeps the
 history the model's state spec asks for (:class:`~cdplan.runtime.HistoryBuffer`, which also owns
-the first-tick rule), packs preallocated input arrays and makes one ``session.run`` per call.
+the first-tick rule), packs the inputs with :func:`~cdplan.runtime.pack_inputs` into
+preallocated arrays (robot-centred, float64 before the cast) and makes one ``session.run`` per
+call.
 The same input names work from onnxruntime's C/C++ API (docs/runtime.md).
 
 A planner is not thread-safe: use one per thread (sessions are cheap to share via
@@ -22,15 +24,14 @@ import numpy as np
 
 from ._command import Command
 from ._history import HistoryBuffer
-from ._model_spec import METADATA_KEY, OUTPUT_NAMES, ModelSpec
-from ._observation import OBSTACLE_DIM, ROBOT_DIM, Observation, as_observation
+from ._layout import OUTPUT_NAMES, pack_inputs
+from ._model_spec import METADATA_KEY, ModelSpec
+from ._observation import Observation, as_observation
 
 #: Bundled model name -> file in ``cdplan/models``.
 BUNDLED_MODELS: dict[str, str] = {"cd-lstm-rl": "cd-lstm-rl.onnx", "lstm-rl": "lstm-rl.onnx"}
 #: What ``Planner.load()`` loads: the causal (CD-DRL-MP) LSTM-RL planner.
 DEFAULT_MODEL = "cd-lstm-rl"
-#: Preallocated feed sets kept per planner (one per distinct batch/obstacle-count shape).
-_MAX_CACHED_SHAPES = 64
 
 ObservationLike = Observation | Mapping[str, Any]
 
@@ -112,10 +113,6 @@ class Planner:
         self._session = session
         self.spec = spec
         self.source = source
-        self._obs_lags = spec.state.history_obs_lags
-        self._action_lags = spec.state.history_action_lags
-        self._max_obs_lag = max(self._obs_lags, default=0)
-        self._max_action_lag = max(self._action_lags, default=0)
         self._history = self._new_history()
         self._batch_history: list[HistoryBuffer] = []
         self._feeds: dict[tuple[int, ...], dict[str, np.ndarray]] = {}
@@ -171,7 +168,7 @@ class Planner:
 
     # ----------------------------------------------------------------- history
     def _new_history(self) -> HistoryBuffer:
-        return HistoryBuffer(max_obs_lag=self._max_obs_lag, max_action_lag=self._max_action_lag)
+        return HistoryBuffer.for_decisions(self.spec.state)
 
     def reset(self, robot: int | None = None) -> None:
         """Start a new episode: forget all history (``robot=None``), or only that of robot
@@ -188,67 +185,14 @@ class Planner:
         self._batch_history[robot].reset()
 
     # ----------------------------------------------------------------- input packing
-    def _rows(self, n: int, field: str) -> int:
-        k = self.spec.fixed_obstacles
-        if k is None:
-            return n
-        if n > k:
-            raise ValueError(
-                f"{field}: this model is a fixed-shape export for at most {k} obstacles, got {n}"
-            )
-        return k
-
-    def _feed(self, batch: int, rows: tuple[int, ...]) -> dict[str, np.ndarray]:
-        key = (batch, *rows)
-        feed = self._feeds.get(key)
-        if feed is not None:
-            return feed
-        if len(self._feeds) >= _MAX_CACHED_SHAPES:
-            self._feeds.clear()
-        feed = {
-            "robot": np.zeros((batch, ROBOT_DIM), np.float32),
-            "obstacles": np.zeros((batch, rows[0], OBSTACLE_DIM), np.float32),
-            "obstacle_mask": np.zeros((batch, rows[0]), np.float32),
-        }
-        for k, m in zip(self._obs_lags, rows[1:], strict=True):
-            feed[f"robot_lag{k}"] = np.zeros((batch, ROBOT_DIM), np.float32)
-            feed[f"obstacles_lag{k}"] = np.zeros((batch, m, OBSTACLE_DIM), np.float32)
-            feed[f"obstacle_mask_lag{k}"] = np.zeros((batch, m), np.float32)
-        for m in self._action_lags:
-            feed[f"action_lag{m}"] = np.zeros((batch, 2), np.float32)
-        self._feeds[key] = feed
-        return feed
-
-    @staticmethod
-    def _put(feed: dict[str, np.ndarray], i: int, o: Observation, suffix: str) -> None:
-        r = feed["robot" + suffix][i]
-        r[0:2] = o.robot_pos
-        r[2:4] = o.robot_vel
-        r[4:6] = o.goal
-        r[6] = o.v_pref
-        r[7] = o.radius
-        n = o.obstacles.shape[0]
-        obst = feed["obstacles" + suffix][i]
-        mask = feed["obstacle_mask" + suffix][i]
-        obst[:n] = o.obstacles
-        obst[n:] = 0.0
-        mask[:n] = 1.0
-        mask[n:] = 0.0
-
-    def _gather(self, obs: Sequence[Observation], hist: Sequence[HistoryBuffer]) -> dict:
-        past = [[h.past_observation(k) for k in self._obs_lags] for h in hist]
-        rows = [self._rows(max(o.n_obstacles for o in obs), "obstacles")]
-        for j, k in enumerate(self._obs_lags):
-            n = max(p[j].n_obstacles for p in past)
-            rows.append(self._rows(n, f"obstacles (history lag {k})"))
-        feed = self._feed(len(obs), tuple(rows))
-        for i, o in enumerate(obs):
-            self._put(feed, i, o, "")
-            for j, k in enumerate(self._obs_lags):
-                self._put(feed, i, past[i][j], f"_lag{k}")
-            for m in self._action_lags:
-                feed[f"action_lag{m}"][i] = hist[i].past_action(m)
-        return feed
+    def _pack(self, obs: Sequence[Observation], hist: Sequence[HistoryBuffer]) -> dict:
+        return pack_inputs(
+            self.spec.state,
+            obs,
+            histories=hist,
+            rows=self.spec.fixed_obstacles,
+            cache=self._feeds,
+        )
 
     def _run(self, feed: dict[str, np.ndarray]) -> list[np.ndarray]:
         q, action, velocity = self._session.run(self._outputs, feed)
@@ -276,7 +220,7 @@ class Planner:
         o = as_observation(obs)
         h = self._history
         h.begin(o)
-        q, action, vel = self._run(self._gather((o,), (h,)))
+        q, action, vel = self._run(self._pack((o,), (h,)))
         cmd = self._command(q, action, vel, 0, return_q)
         h.push(o, cmd.velocity)
         return cmd
@@ -317,7 +261,7 @@ class Planner:
         hist = self._batch_history
         for h, o in zip(hist, obs, strict=True):
             h.begin(o)
-        q, action, vel = self._run(self._gather(obs, hist))
+        q, action, vel = self._run(self._pack(obs, hist))
         cmds = [self._command(q, action, vel, i, return_q) for i in range(len(obs))]
         for h, o, c in zip(hist, obs, cmds, strict=True):
             h.push(o, c.velocity)

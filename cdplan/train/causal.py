@@ -5,7 +5,14 @@ At a real tick t the trainer values ``C_t``: state lag k is S_{t-k}, action lag 
 :class:`cdplan.runtime.HistoryBuffer`, so the first-tick rule (repeat the first observation,
 zero past actions) is the runtime's own. A transition stores ``(C_t, r_t, C_{t+1}, done)``; the
 decision module's ``C_{t+1|a}`` at tick t uses exactly these lags k >= 1 / m >= 1 (lag 0
-predicted instead of observed), which ``tests/train/test_causal.py`` checks tick by tick.
+predicted instead of observed), which ``tests/train/test_train_causal.py`` checks tick by tick.
+
+**Frame.** These states stay in the world frame, while the decision inputs are robot-centred
+(:func:`cdplan.runtime.pack_inputs`). The value network only sees translation-invariant
+features of them (relative positions, distances), the training arena lies at the world origin
+(float32 is exact to ~1e-6 m there), and a per-tick origin would break the tick-by-tick
+identity of the stored C_{t+1} and the predicted C_{t+1|a} of the tick before (different
+origins).
 
 Arrays are fixed-size (obstacles padded to ``max_obstacles`` with a mask) so they drop straight
 into the replay ring buffer: ``robot`` [L, 8], ``obstacles`` [L, M, 5], ``mask`` [L, M],
@@ -18,7 +25,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdplan.runtime import HistoryBuffer, Observation, StateSpec
+from cdplan.runtime import (
+    OBSTACLE_DIM,
+    ROBOT_DIM,
+    HistoryBuffer,
+    Observation,
+    StateSpec,
+    write_observation,
+)
 
 
 @dataclass(frozen=True)
@@ -38,54 +52,29 @@ def history_buffer(spec: StateSpec) -> HistoryBuffer:
     )
 
 
-def pad_obstacles(obs: Observation, max_obstacles: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(obstacles [M, 5], mask [M])`` float32, real rows first, zero padding after."""
-    n = obs.n_obstacles
-    if n > max_obstacles:
-        raise ValueError(
-            f"obstacles: expected at most max_obstacles = {max_obstacles} rows, got {n}"
-        )
-    o = np.zeros((max_obstacles, 5), dtype=np.float32)
-    m = np.zeros((max_obstacles,), dtype=np.float32)
-    o[:n] = obs.obstacles
-    m[:n] = 1.0
-    return o, m
-
-
 def causal_state(
     spec: StateSpec, obs: Observation, buf: HistoryBuffer, max_obstacles: int
 ) -> CausalArrays:
     """C_t of the tick whose observation is ``obs``; ``buf`` holds the ticks before it.
 
     Calls ``buf.begin(obs)`` (first-tick rule); the caller pushes ``(obs, v_t)`` after deciding.
+    Rows are written by :func:`cdplan.runtime.write_observation` in the world frame (module
+    docstring, "Frame").
     """
     buf.begin(obs)
     n_l = len(spec.state_lags)
-    robot = np.zeros((n_l, 8), dtype=np.float32)
-    obst = np.zeros((n_l, max_obstacles, 5), dtype=np.float32)
+    robot = np.zeros((n_l, ROBOT_DIM), dtype=np.float32)
+    obst = np.zeros((n_l, max_obstacles, OBSTACLE_DIM), dtype=np.float32)
     mask = np.zeros((n_l, max_obstacles), dtype=np.float32)
     for i, k in enumerate(spec.state_lags):
         s = obs if k == 0 else buf.past_observation(k)
-        robot[i] = s.robot_vector()
-        obst[i], mask[i] = pad_obstacles(s, max_obstacles)
+        if s.n_obstacles > max_obstacles:
+            raise ValueError(
+                f"obstacles: expected at most max_obstacles = {max_obstacles} rows, "
+                f"got {s.n_obstacles}"
+            )
+        write_observation(robot[i], obst[i], mask[i], s, None)
     actions = np.zeros((len(spec.action_lags), 2), dtype=np.float32)
     for j, m in enumerate(spec.action_lags):
         actions[j] = buf.past_action(m)
     return CausalArrays(robot, obst, mask, actions)
-
-
-def decision_history(spec: StateSpec, buf: HistoryBuffer, max_obstacles: int) -> list[np.ndarray]:
-    """The decision module's history inputs for the current tick (after ``buf.begin(obs)``).
-
-    In ``DecisionModule.input_names`` order, without the batch axis: per
-    ``spec.history_obs_lags`` k: robot [8], obstacles [M, 5], mask [M]; then per
-    ``spec.history_action_lags`` m: action [2].
-    """
-    out: list[np.ndarray] = []
-    for k in spec.history_obs_lags:
-        s = buf.past_observation(k)
-        o, m = pad_obstacles(s, max_obstacles)
-        out += [s.robot_vector().astype(np.float32), o, m]
-    for m in spec.history_action_lags:
-        out.append(buf.past_action(m).astype(np.float32))
-    return out

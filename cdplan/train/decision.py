@@ -23,22 +23,19 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from cdplan.runtime import StateSpec, state_spec
-from cdplan.runtime._actions import unit_action_set
+from cdplan.runtime import (
+    OUTPUT_NAMES,
+    ROBOT_V_PREF,
+    graph_input_names,
+    state_spec,
+    unit_action_set,
+)
 
 from .features import append_pad_row, lookahead_reward, propagate
 from .value import ValueNetwork, rotate_actions
 
-OUTPUT_NAMES = ["q", "action", "velocity"]
-
-
-def history_input_names(spec: StateSpec) -> list[str]:
-    """Names of the history inputs, in ``forward``'s positional order."""
-    names: list[str] = []
-    for k in spec.history_obs_lags:
-        names += [f"robot_lag{k}", f"obstacles_lag{k}", f"obstacle_mask_lag{k}"]
-    names += [f"action_lag{m}" for m in spec.history_action_lags]
-    return names
+#: ``robot[:, V_PREF]`` keeps the column axis ([B, 1]) for broadcasting.
+V_PREF = slice(ROBOT_V_PREF, ROBOT_V_PREF + 1)
 
 
 class DecisionModule(nn.Module):
@@ -61,7 +58,7 @@ class DecisionModule(nn.Module):
         self.dt = float(dt)
         self.gamma = float(gamma)
         self.value = ValueNetwork(backbone=backbone, spec=self.spec)
-        self.input_names = ["robot", "obstacles", "obstacle_mask", *history_input_names(self.spec)]
+        self.input_names = list(graph_input_names(self.spec))
         self.output_names = list(OUTPUT_NAMES)
         self.register_buffer(
             "unit_actions",
@@ -83,7 +80,7 @@ class DecisionModule(nn.Module):
 
     def action_velocities(self, robot: torch.Tensor) -> torch.Tensor:
         """The 81 world-frame action velocities of each row, [B, 81, 2], scaled by v_pref."""
-        return self.unit_actions.unsqueeze(0) * robot[:, 6:7].unsqueeze(-1)
+        return self.unit_actions.unsqueeze(0) * robot[:, V_PREF].unsqueeze(-1)
 
     def _propagated(
         self,
@@ -92,8 +89,9 @@ class DecisionModule(nn.Module):
         obstacle_mask: torch.Tensor,
         history: tuple[torch.Tensor, ...],
     ) -> tuple[torch.Tensor, ...]:
-        """Shared start of both paths: check the history count, append the pad row, the 81
-        candidate velocities, constant-velocity propagation and R(S_t, a).
+        """Start of the decision (and of the tests' per-lag reference): check the history count,
+        append the pad row, the 81 candidate velocities, constant-velocity propagation and
+        R(S_t, a).
 
         Returns ``(obstacles, mask, velocities, robot_next, obstacles_next, reward)``.
         """
@@ -110,50 +108,6 @@ class DecisionModule(nn.Module):
         reward = lookahead_reward(robot_next, obst_next, mask, self.dt)
         return obst, mask, vel, robot_next, obst_next, reward
 
-    def lookahead(
-        self,
-        robot: torch.Tensor,
-        obstacles: torch.Tensor,
-        obstacle_mask: torch.Tensor,
-        *history: torch.Tensor,
-    ):
-        """Everything before V: ``(states, actions, velocities, reward, groups)``.
-
-        ``states`` / ``actions`` are the causal states C_{t+1|a} of all 81 candidates in
-        :meth:`ValueNetwork.forward`'s layout (leading dims [B, 81] or broadcastable [B, 1]),
-        ``velocities`` [B, 81, 2] the candidates (world frame, m/s), ``reward`` [B, 81] = R(S_t, a),
-        ``groups`` the encoder-call grouping for :meth:`ValueNetwork.forward`.
-        """
-        spec = self.spec
-        obst, mask, vel, robot_next, obst_next, reward = self._propagated(
-            robot, obstacles, obstacle_mask, history
-        )
-
-        past_obs: dict[int, tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = {}
-        i = 0
-        for k in spec.history_obs_lags:
-            r_k, o_k, m_k = history[i : i + 3]
-            o_k, m_k = append_pad_row(r_k, o_k, m_k)
-            past_obs[k] = (r_k.unsqueeze(1), o_k.unsqueeze(1), m_k.unsqueeze(1))
-            i += 3
-        past_act = {m: history[i + j].unsqueeze(1) for j, m in enumerate(spec.history_action_lags)}
-
-        states = []
-        for k in spec.state_lags:
-            if k == 0:  # S_{t+1|a}: the predicted joint state, one per candidate
-                states.append((robot_next, obst_next, mask.unsqueeze(1)))
-            elif k == 1:  # S_t: the current observation, shared by all candidates
-                states.append((robot.unsqueeze(1), obst.unsqueeze(1), mask.unsqueeze(1)))
-            else:  # S_{t+1-k}: history input *_lag{k-1}
-                states.append(past_obs[k - 1])
-        # action lag 1 is the candidate itself; lag m >= 2 is v_{t+1-m} = action_lag{m-1}
-        actions = [vel if m == 1 else past_act[m - 1] for m in spec.action_lags]
-        # S_{t+1|a} and S_t share the obstacle axis (N + 1): one encoder call for both.
-        shared = [i for i, k in enumerate(spec.state_lags) if k <= 1]
-        groups = [shared] if shared else []
-        groups += [[i] for i, k in enumerate(spec.state_lags) if k >= 2]
-        return states, actions, vel, reward, groups
-
     def forward(
         self,
         robot: torch.Tensor,
@@ -163,7 +117,8 @@ class DecisionModule(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(q [B, 81] float32, action [B] int64, velocity [B, 2] float32)``; see the class."""
         spec = self.spec
-        # The same states as :meth:`lookahead` (tested equal), built for a lean graph: the
+        # The causal states C_{t+1|a} of the module docstring, built for a lean graph (tested
+        # equal to a per-lag reference, tests/train/decision_reference.py): the
         # lags S_{t+1|a} (81 candidates) and S_t (1) are stacked on one axis and go through
         # ONE feature pass, ONE sort and ONE encoder call; the obstacles of the stack are
         # picked per entry by a constant selector (propagated for candidates, current for S_t).
@@ -201,7 +156,7 @@ class DecisionModule(nn.Module):
         k0 = spec.state_lags[0]
         rotated = rotate_actions(robots[k0] if k0 <= 1 else first_robot[k0], actions)
         v = self.value.head_value([blocks[k] for k in spec.state_lags], rotated)
-        v_pref = robot[:, 6:7]
+        v_pref = robot[:, V_PREF]
         discount = torch.pow(self.gamma, self.dt * v_pref)
         q = reward + discount * v  # v: [B, 81] (or [B, 1], broadcast)
         action = torch.argmax(q, dim=1)

@@ -14,11 +14,28 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from cdplan.runtime import (
+    OBSTACLE_PX,
+    OBSTACLE_PY,
+    OBSTACLE_RADIUS,
+    OBSTACLE_VX,
+    OBSTACLE_VY,
+    ROBOT_GOAL,
+    ROBOT_POS,
+    ROBOT_PX,
+    ROBOT_PY,
+    ROBOT_RADIUS,
+    ROBOT_V_PREF,
+    ROBOT_VX,
+)
+
 #: Robot-part feature columns (CrowdNav ``rotate``), robot-centric frame, x toward the goal.
 ROBOT_FEATURES = ("dg", "v_pref", "theta", "radius", "vx", "vy")
 #: Per-obstacle feature columns appended to the robot part (13 features per row in all).
 OBSTACLE_FEATURES = ("px", "py", "vx", "vy", "radius", "da", "radius_sum")
 ROBOT_FEATURE_DIM = len(ROBOT_FEATURES)
+#: Column of ``v_pref`` in the robot part (e.g. the replay memory's ``rpart``).
+RPART_V_PREF = ROBOT_FEATURES.index("v_pref")
 ROW_FEATURE_DIM = ROBOT_FEATURE_DIM + len(OBSTACLE_FEATURES)  # 13
 
 # Below this goal distance (m) the goal direction is undefined; the frame falls back to world x.
@@ -35,7 +52,7 @@ _SIGN = (1.0, -1.0, 1.0, -1.0)
 
 def _frame(robot: torch.Tensor):
     """``(dg [...], c4 [..., 4], s4 [..., 4])``: goal distance and the rotation factors."""
-    d = robot[..., 4:6] - robot[..., 0:2]
+    d = robot[..., ROBOT_GOAL] - robot[..., ROBOT_POS]
     dg = torch.sqrt((d * d).sum(dim=-1))
     ok = (dg > _GOAL_EPS).unsqueeze(-1)
     safe = torch.where(ok, dg.unsqueeze(-1), 1.0)
@@ -67,9 +84,12 @@ def rotate_vectors(x: torch.Tensor, y: torch.Tensor, cos: torch.Tensor, sin: tor
 def _robot_part(robot: torch.Tensor, dg: torch.Tensor, c4: torch.Tensor, s4: torch.Tensor):
     # [dg, v_pref, theta = 0, radius, vx, vy]: rotate (vx, vy, 0, 0) and pick its first two
     # components; theta = 0 (holonomic robot, as CrowdNav) comes from 0 * v_pref.
-    v = _rotate4(robot[..., 2:6] * robot.new_tensor([1.0, 1.0, 0.0, 0.0]), c4, s4)
-    vp = robot[..., 6:7]
-    return torch.cat([dg.unsqueeze(-1), vp, vp * 0.0, robot[..., 7:8], v[..., 0:2]], dim=-1)
+    v = _rotate4(
+        robot[..., ROBOT_VX : ROBOT_VX + 4] * robot.new_tensor([1.0, 1.0, 0.0, 0.0]), c4, s4
+    )
+    vp = robot[..., ROBOT_V_PREF : ROBOT_V_PREF + 1]
+    radius = robot[..., ROBOT_RADIUS : ROBOT_RADIUS + 1]
+    return torch.cat([dg.unsqueeze(-1), vp, vp * 0.0, radius, v[..., 0:2]], dim=-1)
 
 
 def robot_features(robot: torch.Tensor) -> torch.Tensor:
@@ -94,13 +114,13 @@ def joint_features(robot: torch.Tensor, obstacles: torch.Tensor, mask: torch.Ten
     # large N). Same formulas and roundings as CrowdNav's ``rotate``.
     c = c4[..., 0:1]
     s = s4[..., 0:1]
-    rel_x = obstacles[..., 0] - robot[..., 0:1]
-    rel_y = obstacles[..., 1] - robot[..., 1:2]
+    rel_x = obstacles[..., OBSTACLE_PX] - robot[..., ROBOT_PX : ROBOT_PX + 1]
+    rel_y = obstacles[..., OBSTACLE_PY] - robot[..., ROBOT_PY : ROBOT_PY + 1]
     px, py = rotate_vectors(rel_x, rel_y, c, s)
-    vx, vy = rotate_vectors(obstacles[..., 2], obstacles[..., 3], c, s)
+    vx, vy = rotate_vectors(obstacles[..., OBSTACLE_VX], obstacles[..., OBSTACLE_VY], c, s)
     da = torch.sqrt(rel_x * rel_x + rel_y * rel_y)
-    radius = obstacles[..., 4] + da * 0.0  # broadcast to the rows' shape (no Expand)
-    rsum = robot[..., 7:8] + obstacles[..., 4]
+    radius = obstacles[..., OBSTACLE_RADIUS] + da * 0.0  # broadcast to the rows' shape (no Expand)
+    rsum = robot[..., ROBOT_RADIUS : ROBOT_RADIUS + 1] + obstacles[..., OBSTACLE_RADIUS]
     m = mask.unsqueeze(-1)
     opart = torch.stack([px, py, vx, vy, radius, da, rsum], dim=-1)
     # the robot part is broadcast over the rows by the mask product (no Expand of shapes)
@@ -118,9 +138,9 @@ def propagate(
     (p + v*dt; the same for every action, so left broadcastable instead of copied A times).
     """
     r = robot.unsqueeze(1)
-    pos = r[..., 0:2] + velocities * dt
+    pos = r[..., ROBOT_POS] + velocities * dt
     # goal, v_pref, radius broadcast over the actions (+ 0 * a: a broadcast, not an Expand)
-    rest = r[..., 4:8] + velocities[..., 0:1] * 0.0
+    rest = r[..., ROBOT_GOAL.start :] + velocities[..., 0:1] * 0.0
     robot_next = torch.cat([pos, velocities, rest], dim=-1)
     # (px + vx*dt, py + vy*dt, vx + 0, vy + 0, radius + 0) in one product and sum
     step = obstacles[..., _PROPAGATE_COLS] * obstacles.new_tensor([dt, dt, 0.0, 0.0, 0.0])
@@ -148,12 +168,16 @@ def lookahead_reward(
     penalty; else robot within its radius of the goal -> success reward; else d_min < 0.2 ->
     (d_min - 0.2) * 0.5 * dt; else 0. Padding rows never count. Returns [B, A].
     """
-    diff = robot_next[..., 0:2].unsqueeze(-2) - obstacles_next[..., 0:2]
-    dist = torch.sqrt((diff * diff).sum(dim=-1)) - robot_next[..., 7:8] - obstacles_next[..., 4]
+    diff = (
+        robot_next[..., ROBOT_POS].unsqueeze(-2)
+        - obstacles_next[..., OBSTACLE_PX : OBSTACLE_PY + 1]
+    )
+    radius = robot_next[..., ROBOT_RADIUS : ROBOT_RADIUS + 1]
+    dist = torch.sqrt((diff * diff).sum(dim=-1)) - radius - obstacles_next[..., OBSTACLE_RADIUS]
     dist = torch.where(mask.unsqueeze(1) > 0.5, dist, 1e9)
     dmin = dist.min(dim=-1).values  # N >= 1 guaranteed by the caller's pad row
-    g = robot_next[..., 0:2] - robot_next[..., 4:6]
-    reached = torch.sqrt((g * g).sum(dim=-1)) < robot_next[..., 7]
+    g = robot_next[..., ROBOT_POS] - robot_next[..., ROBOT_GOAL]
+    reached = torch.sqrt((g * g).sum(dim=-1)) < robot_next[..., ROBOT_RADIUS]
     discomfort = torch.where(
         dmin < discomfort_dist, (dmin - discomfort_dist) * discomfort_factor * dt, 0.0
     )

@@ -15,10 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from cdplan.runtime import as_observation
-from cdplan.runtime._actions import N_ACTIONS, unit_action_set
+from cdplan.runtime import N_ACTIONS, as_observation, pack_inputs, unit_action_set
 
-from .causal import CausalArrays, causal_state, decision_history, history_buffer, pad_obstacles
+from .causal import CausalArrays, causal_state, history_buffer
 from .config import TrainConfig
 from .decision import DecisionModule
 
@@ -148,15 +147,8 @@ def _spec_of(cfg: TrainConfig):
 
 @torch.no_grad()
 def _decide(module: DecisionModule, obs_list, bufs, m_max: int) -> np.ndarray:
-    """Greedy velocities [n, 2] (float64, world frame) for a batch of observations."""
-    robot = np.stack([o.robot_vector() for o in obs_list]).astype(np.float32)
-    padded = [pad_obstacles(o, m_max) for o in obs_list]
-    obst = np.stack([p[0] for p in padded])
-    mask = np.stack([p[1] for p in padded])
-    hist_rows = [decision_history(module.spec, b, m_max) for b in bufs]
-    hist = [torch.from_numpy(np.stack(col)) for col in zip(*hist_rows, strict=True)]
-    _, action, _ = module(
-        torch.from_numpy(robot), torch.from_numpy(obst), torch.from_numpy(mask), *hist
-    )
-    v_pref = robot[:, 6:7].astype(np.float64)
-    return unit_action_set()[action.numpy()] * v_pref
+    """Greedy velocities [n, 2] (float64, world frame) for a batch of observations: the
+    module's ``velocity`` output, packed exactly as :class:`cdplan.runtime.Planner` packs."""
+    feed = pack_inputs(module.spec, obs_list, histories=bufs, rows=m_max)
+    _, _, velocity = module(*(torch.from_numpy(x) for x in feed.values()))
+    return velocity.numpy().astype(np.float64)

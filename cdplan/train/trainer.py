@@ -45,6 +45,7 @@ from .checkpoint import (
 )
 from .config import TrainConfig
 from .decision import DecisionModule
+from .features import RPART_V_PREF
 from .replay import ReplayMemory, prepare_raw, prepared_value_input, stack_raw
 from .rollout import EpisodeResult, make_envs, run_group
 
@@ -343,7 +344,7 @@ class _Run:
             if len(self.memory) > 0:
                 for _ in range(n * cfg.batches_per_episode):
                     b = self.memory.sample(cfg.batch_size, self.gen)
-                    v_pref = b["rpart"][:, 0, 1]
+                    v_pref = b["rpart"][:, 0, RPART_V_PREF]  # of the first state lag
                     discount = torch.pow(torch.full_like(v_pref, cfg.gamma), cfg.time_step * v_pref)
                     y = b["reward"] + (1.0 - b["done"]) * discount * b["target_value"]
                     y = torch.where(b["fixed"] > 0.5, b["fixed_value"], y)

@@ -1,8 +1,9 @@
 """The runtime's history equals the trainer's, tick by tick, on a recorded simulator episode.
 
 The Planner packs its history inputs from its own HistoryBuffer; the trainer builds the same
-inputs with ``cdplan.train.causal.decision_history``. Feeding the trainer's inputs to the torch
-``DecisionModule`` must give the q values the Planner got from the exported graph.
+inputs from its own ``cdplan.train.causal.history_buffer`` (deeper: it also serves C_t) with the
+same ``pack_inputs``. Feeding the trainer's inputs to the torch ``DecisionModule`` must give the
+q values the Planner got from the exported graph.
 """
 
 from __future__ import annotations
@@ -13,10 +14,10 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("gymnasium")
 
-from cdplan.runtime import Observation, Planner  # noqa: E402
+from cdplan.runtime import Observation, Planner, pack_inputs  # noqa: E402
 from cdplan.sim import CrowdNavEnv  # noqa: E402
 from cdplan.train import DecisionModule  # noqa: E402
-from cdplan.train.causal import decision_history, history_buffer, pad_obstacles  # noqa: E402
+from cdplan.train.causal import history_buffer  # noqa: E402
 
 
 @pytest.mark.parametrize("state", ["v5", "v6"])
@@ -33,11 +34,9 @@ def test_history_agrees_with_the_trainer_tick_by_tick(model_dir, state):
         obs = Observation.create(**raw)
         cmd = planner.step(raw, return_q=True)
         buf.begin(obs)
-        hist = decision_history(module.spec, buf, max_obstacles)
-        o, m = pad_obstacles(obs, max_obstacles)
-        inputs = [obs.robot_vector().astype(np.float32), o, m, *hist]
+        feed = pack_inputs(module.spec, [obs], histories=[buf], rows=max_obstacles)
         with torch.no_grad():
-            q, _, _ = module(*[torch.from_numpy(np.asarray(x))[None] for x in inputs])
+            q, _, _ = module(*(torch.from_numpy(x) for x in feed.values()))
         np.testing.assert_allclose(cmd.q, q[0].numpy(), atol=1e-5)
         buf.push(obs, cmd.velocity)
         raw, _, terminated, truncated, _ = env.step(cmd.velocity)

@@ -10,11 +10,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from decision_reference import lookahead
 
-from cdplan.runtime import Observation, state_spec
-from cdplan.runtime._actions import unit_action_set
+from cdplan.runtime import (
+    OBSTACLE_POS,
+    ROBOT_GOAL,
+    ROBOT_POS,
+    Observation,
+    pack_inputs,
+    state_spec,
+    unit_action_set,
+)
 from cdplan.train import DecisionModule
-from cdplan.train.causal import causal_state, decision_history, history_buffer, pad_obstacles
+from cdplan.train.causal import causal_state, history_buffer
 
 DT = 0.25
 M = 4
@@ -57,12 +65,10 @@ def test_trainer_and_decision_causal_states_agree(state):
         if t == len(actions):
             break
         decide_buf.begin(obs)
-        o, mk = pad_obstacles(obs, M)
-        hist = [torch.from_numpy(h)[None] for h in decision_history(spec, decide_buf, M)]
-        robot = torch.from_numpy(obs.robot_vector().astype(np.float32))[None]
+        feed = pack_inputs(spec, [obs], histories=[decide_buf], rows=M)
         with torch.no_grad():
-            states, acts, _, _, groups = module.lookahead(
-                robot, torch.from_numpy(o)[None], torch.from_numpy(mk)[None], *hist
+            states, acts, _, _, groups = lookahead(
+                module, *(torch.from_numpy(x) for x in feed.values())
             )
             v_all = module.value(states, acts, groups).expand(1, 81)
         a = actions[t]
@@ -71,19 +77,22 @@ def test_trainer_and_decision_causal_states_agree(state):
             r = r[0, a] if r.shape[1] == 81 else r[0, 0]
             picked.append((r, ob[0, 0], m[0, 0]))
         picked_acts = [x[0, a] if x.shape[1] == 81 else x[0, 0] for x in acts]
-        decision_states.append((picked, picked_acts, float(v_all[0, a])))
+        decision_states.append((picked, picked_acts, float(v_all[0, a]), obs.robot_pos))
         v = unit_action_set()[a]
         train_buf.push(obs, v)
         decide_buf.push(obs, v)
-    for t, (picked, picked_acts, v_dec) in enumerate(decision_states):
-        real = trainer_states[t + 1]  # C_{t+1} as the trainer stores it
+    for t, (picked, picked_acts, v_dec, origin) in enumerate(decision_states):
+        real = trainer_states[t + 1]  # C_{t+1} as the trainer stores it (world frame)
         for i, (r, ob, m) in enumerate(picked):
-            np.testing.assert_allclose(
-                r.numpy(), real.robot[i], atol=1e-5, err_msg=f"t={t} lag={i}"
-            )
+            # the decision inputs are centred on the deciding tick's robot position
+            r, ob = r.numpy().astype(np.float64), ob.numpy().astype(np.float64)
+            r[ROBOT_POS] += origin
+            r[ROBOT_GOAL] += origin
+            ob[:, OBSTACLE_POS] += origin
+            np.testing.assert_allclose(r, real.robot[i], atol=1e-5, err_msg=f"t={t} lag={i}")
             n = int(m.sum())
             assert n == int(real.mask[i].sum())
-            np.testing.assert_allclose(ob[:n].numpy(), real.obstacles[i, :n], atol=1e-5)
+            np.testing.assert_allclose(ob[:n], real.obstacles[i, :n], atol=1e-5)
         for j, x in enumerate(picked_acts):
             np.testing.assert_allclose(x.numpy(), real.actions[j], atol=1e-6)
         states = [
@@ -114,4 +123,4 @@ def test_too_many_obstacles_for_the_padding_is_an_error():
         robot_pos=(0, 0), robot_vel=(0, 0), goal=(0, 4), obstacles=np.zeros((5, 5))
     )
     with pytest.raises(ValueError, match="expected at most max_obstacles = 4 rows, got 5"):
-        pad_obstacles(obs, 4)
+        causal_state(state_spec("causal"), obs, history_buffer(state_spec("causal")), 4)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+from decision_reference import lookahead
 
 from cdplan.runtime._spec import STATE_VARIANTS
 from cdplan.train import DecisionModule
@@ -45,7 +46,7 @@ def test_forward_equals_per_lag_reference(backbone, state, n):
     args = _inputs(m, 3, n)
     with torch.no_grad():
         q, action, velocity = m(*args)
-        states, acts, vel, reward, groups = m.lookahead(*args)
+        states, acts, vel, reward, groups = lookahead(m, *args)
         v = m.value(states, acts, groups)
         ref = reward + torch.pow(m.gamma, m.dt * args[0][:, 6:7]) * v
     assert torch.allclose(q, ref, atol=1e-6, rtol=0)
