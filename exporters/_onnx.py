@@ -19,9 +19,11 @@ from typing import Any
 
 from cdplan._version import __version__
 from cdplan.runtime import (
+    DEFAULT_REWARD,
     METADATA_KEY,
     OUTPUT_NAMES,
     ModelSpec,
+    RewardConstants,
     StateSpec,
     graph_input_names,
     lag_suffix,
@@ -77,6 +79,16 @@ def module_spec(module: Any) -> tuple[str, str, StateSpec, float, float]:
     if outs != OUTPUT_NAMES:
         raise ValueError(f"module.output_names: expected {list(OUTPUT_NAMES)}, got {list(outs)}")
     return str(module.backbone), str(module.state), spec, float(module.dt), float(module.gamma)
+
+
+def module_reward(module: Any) -> RewardConstants:
+    """The module's look-ahead reward constants (``module.reward``; absent: the defaults)."""
+    reward = getattr(module, "reward", DEFAULT_REWARD)
+    if not isinstance(reward, RewardConstants):
+        raise ValueError(
+            f"module.reward: expected a cdplan.runtime.RewardConstants, got {reward!r}"
+        )
+    return reward
 
 
 def example_inputs(spec: StateSpec, *, batch: int, rows: int, seed: int = 0) -> tuple:
@@ -209,6 +221,7 @@ def export_onnx(
         fixed_obstacles=fixed_obstacles,
         training=dict(meta.get("training") or {}),
         provenance=prov,
+        reward=module_reward(module),
     )
     rows = fixed_obstacles if fixed_obstacles is not None else _TRACE_ROWS
     args = example_inputs(state, batch=_TRACE_BATCH, rows=rows)

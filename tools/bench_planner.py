@@ -76,12 +76,13 @@ def crowdnav_style_predict(module, robot, obstacles, mask):
     Python-side propagation and reward and one batch-of-1 value-network forward."""
     import torch
 
-    from cdplan.runtime import action_set
+    from cdplan.runtime import ROBOT_RADIUS, ROBOT_V_PREF, action_set, discount
 
     r = robot[0].numpy().astype(np.float64)
     obs = obstacles[0].numpy().astype(np.float64)
-    dt, v_pref, radius = module.dt, float(r[6]), float(r[7])
-    gamma = module.gamma ** (dt * v_pref)
+    dt, v_pref, radius = module.dt, float(r[ROBOT_V_PREF]), float(r[ROBOT_RADIUS])
+    gamma = discount(module.gamma, dt, v_pref)
+    rc = module.reward
     obs_next = obs.copy()
     obs_next[:, 0:2] += obs[:, 2:4] * dt
     pad = torch.zeros(1, 1, 5)
@@ -96,11 +97,11 @@ def crowdnav_style_predict(module, robot, obstacles, mask):
             d = math.hypot(p[0] - o[0], p[1] - o[1]) - radius - o[4]
             d_min = min(d_min, d)
         if d_min < 0:
-            reward = -0.25
+            reward = rc.collision_penalty
         elif math.hypot(p[0] - r[4], p[1] - r[5]) < radius:
-            reward = 1.0
-        elif d_min < 0.2:
-            reward = (d_min - 0.2) * 0.5 * dt
+            reward = rc.success_reward
+        elif d_min < rc.discomfort_dist:
+            reward = (d_min - rc.discomfort_dist) * rc.discomfort_factor * dt
         robot_next = torch.tensor(
             [[p[0], p[1], v[0], v[1], r[4], r[5], v_pref, radius]], dtype=torch.float32
         )

@@ -46,6 +46,9 @@ from ._planner import BUNDLED_MODELS as BUNDLED_MODELS
 from ._planner import DEFAULT_MODEL as DEFAULT_MODEL
 from ._planner import Planner as Planner
 from ._planner import bundled_model_path as bundled_model_path
+from ._reward import DEFAULT_REWARD as DEFAULT_REWARD
+from ._reward import RewardConstants as RewardConstants
+from ._reward import discount as discount
 from ._spec import STATE_VARIANTS as STATE_VARIANTS
 from ._spec import StateSpec as StateSpec
 from ._spec import state_spec as state_spec

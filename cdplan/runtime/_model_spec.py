@@ -20,7 +20,21 @@ fixed_obstacles      null for dynamic obstacle count, or K: the graph takes exac
 quantization         null, or e.g. ``"int8-dynamic"``
 training             free-form: scenario, obstacle range, config of the training run
 provenance           free-form: cdplan / torch / onnx versions, source checkpoint sha256, date
+reward               (version 2) the look-ahead's reward constants ``{"success_reward": 1.0,
+                     "collision_penalty": -0.25, "discomfort_dist": 0.2,
+                     "discomfort_factor": 0.5}`` (:class:`cdplan.runtime.RewardConstants`)
 ===================  ============================================================================
+
+**Version history.**
+
+* **1** (cdplan 0.1 until the reward block, the bundled ``cd-lstm-rl`` / ``lstm-rl`` files): the keys above
+  without ``reward``; the constants were implied. Still read: a version-1 spec gets
+  :data:`~cdplan.runtime.DEFAULT_REWARD` (the constants every version-1 model was trained and
+  exported with), and its graph is used unchanged.
+* **2**: adds the required ``reward`` block. Written by the exporter from the decision
+  module's constants. The graph interface is unchanged (the inputs' robot-centred frame is the
+  runtime's packing convention, valid for graphs of both versions since they are translation
+  invariant).
 
 Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._layout`.
 """
@@ -36,15 +50,16 @@ import numpy as np
 
 from ._actions import HEADINGS, N_ACTIONS, SPEED_FRACTIONS
 from ._layout import OUTPUT_NAMES, graph_input_names
+from ._reward import DEFAULT_REWARD, RewardConstants
 from ._spec import StateSpec
 
 METADATA_KEY = "cdplan.spec"
 FORMAT_NAME = "cdplan.planner"
-FORMAT_VERSION = 1
-KNOWN_FORMAT_VERSIONS = (1,)
+FORMAT_VERSION = 2
+KNOWN_FORMAT_VERSIONS = (1, 2)
 ACTION_ORDER = "0 = stop; then index = 1 + heading_j * 5 + speed_i (CrowdNav product order)"
 #: The top-level keys of format version 1 (``training`` and ``provenance`` are free-form).
-_TOP_LEVEL_KEYS = frozenset(
+_TOP_LEVEL_KEYS_V1 = frozenset(
     {
         "format",
         "format_version",
@@ -62,6 +77,8 @@ _TOP_LEVEL_KEYS = frozenset(
         "provenance",
     }
 )
+#: The top-level keys per known format version.
+_TOP_LEVEL_KEYS = {1: _TOP_LEVEL_KEYS_V1, 2: _TOP_LEVEL_KEYS_V1 | {"reward"}}
 #: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
 _ACTION_TOL = 1e-6
 
@@ -101,6 +118,7 @@ class ModelSpec:
     quantization: str | None = None
     training: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
+    reward: RewardConstants = DEFAULT_REWARD
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.dt) and self.dt > 0):
@@ -140,6 +158,7 @@ class ModelSpec:
             "quantization": self.quantization,
             "training": self.training,
             "provenance": self.provenance,
+            "reward": self.reward.to_dict(),
         }
 
     def to_json(self) -> str:
@@ -169,12 +188,20 @@ class ModelSpec:
                 f"model spec: unknown format version {version}; this cdplan understands "
                 f"{list(KNOWN_FORMAT_VERSIONS)} (upgrade cdplan to load newer models)"
             )
-        unknown = sorted(set(d) - _TOP_LEVEL_KEYS)
+        known = _TOP_LEVEL_KEYS[version]
+        unknown = sorted(set(d) - known)
         if unknown:
             raise ValueError(
                 f"model spec: unknown fields {unknown} for format version {version} "
-                f"(known: {sorted(_TOP_LEVEL_KEYS)})"
+                f"(known: {sorted(known)})"
             )
+        if version == 1:
+            reward = DEFAULT_REWARD  # version 1 implied the default constants
+        else:
+            try:
+                reward = RewardConstants.from_dict(_require(d, "reward", dict))
+            except ValueError as exc:
+                raise ValueError(f"model spec: {exc}") from None
         state = _require(d, "state", dict)
         state_name = _require(state, "name", str, "model spec 'state'")
         spec = StateSpec.from_dict(state)
@@ -207,6 +234,7 @@ class ModelSpec:
             quantization=d.get("quantization"),
             training=d.get("training") or {},
             provenance=d.get("provenance") or {},
+            reward=reward,
         )
         inputs = _require(d, "inputs", list)
         if tuple(inputs) != out.input_names:

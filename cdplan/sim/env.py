@@ -27,6 +27,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..runtime import DEFAULT_REWARD
 from ..runtime._actions import N_ACTIONS, action_set
 from .cases import Case, check_obstacles, check_scenario, sample_case
 from .crowd import ObstacleCrowd
@@ -107,10 +108,10 @@ class CrowdNavEnv(gym.Env):
         obstacle_v_pref: float = 1.0,
         circle_radius: float = 4.0,
         square_width: float = 10.0,
-        success_reward: float = 1.0,
-        collision_penalty: float = -0.25,
-        discomfort_dist: float = 0.2,
-        discomfort_penalty_factor: float = 0.5,
+        success_reward: float = DEFAULT_REWARD.success_reward,
+        collision_penalty: float = DEFAULT_REWARD.collision_penalty,
+        discomfort_dist: float = DEFAULT_REWARD.discomfort_dist,
+        discomfort_penalty_factor: float = DEFAULT_REWARD.discomfort_factor,
         action_mode: str = "velocity",
         collision_check: str = "moving",
         render_mode: str | None = None,

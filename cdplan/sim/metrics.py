@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ..runtime import discount
 from .attack import Attack, PositionAttack
 from .cases import Case
 from .env import CrowdNavEnv
@@ -48,7 +49,7 @@ class EpisodeRecord:
 def discounted_return(rewards: Sequence[float], dt: float, v_pref: float, gamma: float = GAMMA):
     """``sum_t gamma^(t * dt * v_pref) * r_t`` with t from 0 (CrowdNav's cumulative reward)."""
     r = np.asarray(rewards, dtype=np.float64)
-    return float(np.sum(gamma ** (np.arange(r.size) * dt * v_pref) * r))
+    return float(np.sum(discount(gamma, np.arange(r.size) * dt, v_pref) * r))
 
 
 def _env_for(cases: Sequence[Case], env_kwargs: Mapping[str, Any] | None) -> CrowdNavEnv:

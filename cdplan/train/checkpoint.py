@@ -89,7 +89,11 @@ def load_decision_module(path: str | os.PathLike) -> DecisionModule:
         )
     m = d["module"]
     module = DecisionModule(
-        backbone=m["backbone"], state=m["state"], dt=float(m["dt"]), gamma=float(m["gamma"])
+        backbone=m["backbone"],
+        state=m["state"],
+        dt=float(m["dt"]),
+        gamma=float(m["gamma"]),
+        reward=m.get("reward"),  # absent in checkpoints written before the reward constants
     )
     module.value.load_state_dict(d["value_state"])
     module.eval()

@@ -24,8 +24,11 @@ import torch
 from torch import nn
 
 from cdplan.runtime import (
+    DEFAULT_REWARD,
     OUTPUT_NAMES,
     ROBOT_V_PREF,
+    RewardConstants,
+    discount,
     graph_input_names,
     state_spec,
     unit_action_set,
@@ -43,10 +46,20 @@ class DecisionModule(nn.Module):
 
     Keyword-only: ``backbone`` (``lstm-rl`` | ``sarl`` | ``crit-lstm``), ``state`` (a variant
     name of :func:`cdplan.runtime.state_spec`), ``dt`` (s, the control period), ``gamma``
-    (discount per second of travel at v_pref; q uses ``gamma ** (dt * v_pref)``).
+    (discount per second of travel at v_pref; q uses ``gamma ** (dt * v_pref)``), ``reward``
+    (the look-ahead's :class:`cdplan.runtime.RewardConstants`, default the paper's; recorded in
+    the exported model spec).
     """
 
-    def __init__(self, *, backbone: str, state: str, dt: float = 0.25, gamma: float = 0.9):
+    def __init__(
+        self,
+        *,
+        backbone: str,
+        state: str,
+        dt: float = 0.25,
+        gamma: float = 0.9,
+        reward: RewardConstants | dict | None = None,
+    ):
         super().__init__()
         if not dt > 0:
             raise ValueError(f"dt: expected a positive time step (s), got {dt}")
@@ -57,6 +70,15 @@ class DecisionModule(nn.Module):
         self.spec = state_spec(state)
         self.dt = float(dt)
         self.gamma = float(gamma)
+        if reward is None:
+            reward = DEFAULT_REWARD
+        elif isinstance(reward, dict):
+            reward = RewardConstants.from_dict(reward)
+        elif not isinstance(reward, RewardConstants):
+            raise ValueError(
+                f"reward: expected a RewardConstants, a dict or None, got {type(reward).__name__}"
+            )
+        self.reward = reward
         self.value = ValueNetwork(backbone=backbone, spec=self.spec)
         self.input_names = list(graph_input_names(self.spec))
         self.output_names = list(OUTPUT_NAMES)
@@ -73,7 +95,13 @@ class DecisionModule(nn.Module):
 
     def config(self) -> dict:
         """Plain config that rebuilds this module (stored in checkpoints and ONNX metadata)."""
-        return {"backbone": self.backbone, "state": self.state, "dt": self.dt, "gamma": self.gamma}
+        return {
+            "backbone": self.backbone,
+            "state": self.state,
+            "dt": self.dt,
+            "gamma": self.gamma,
+            "reward": self.reward.to_dict(),
+        }
 
     def reapply_constraints(self) -> None:
         self.value.reapply_constraints()
@@ -105,7 +133,7 @@ class DecisionModule(nn.Module):
         obst, mask = append_pad_row(robot, obstacles, obstacle_mask)
         vel = self.action_velocities(robot)
         robot_next, obst_next = propagate(robot, obst, vel, self.dt)
-        reward = lookahead_reward(robot_next, obst_next, mask, self.dt)
+        reward = lookahead_reward(robot_next, obst_next, mask, self.dt, reward=self.reward)
         return obst, mask, vel, robot_next, obst_next, reward
 
     def forward(
@@ -157,8 +185,7 @@ class DecisionModule(nn.Module):
         rotated = rotate_actions(robots[k0] if k0 <= 1 else first_robot[k0], actions)
         v = self.value.head_value([blocks[k] for k in spec.state_lags], rotated)
         v_pref = robot[:, V_PREF]
-        discount = torch.pow(self.gamma, self.dt * v_pref)
-        q = reward + discount * v  # v: [B, 81] (or [B, 1], broadcast)
+        q = reward + discount(self.gamma, self.dt, v_pref) * v  # v: [B, 81] (or [B, 1], broadcast)
         action = torch.argmax(q, dim=1)
         # = vel[b, action[b]]: the same product, picked from the constant unit set (one Gather,
         # no batch-dependent gather/squeeze chain in the graph)

@@ -15,6 +15,8 @@ import torch
 import torch.nn.functional as F
 
 from cdplan.runtime import (
+    DEFAULT_REWARD,
+    OBSTACLE_POS,
     OBSTACLE_PX,
     OBSTACLE_PY,
     OBSTACLE_RADIUS,
@@ -27,6 +29,7 @@ from cdplan.runtime import (
     ROBOT_RADIUS,
     ROBOT_V_PREF,
     ROBOT_VX,
+    RewardConstants,
 )
 
 #: Robot-part feature columns (CrowdNav ``rotate``), robot-centric frame, x toward the goal.
@@ -156,33 +159,28 @@ def lookahead_reward(
     mask: torch.Tensor,
     dt: float,
     *,
-    collision_penalty: float = -0.25,
-    success_reward: float = 1.0,
-    discomfort_dist: float = 0.2,
-    discomfort_factor: float = 0.5,
+    reward: RewardConstants = DEFAULT_REWARD,
 ) -> torch.Tensor:
     """R(S_t, a) exactly as CrowdNav's ``compute_reward`` on the propagated end points.
 
     ``robot_next`` [B, A, 8], ``obstacles_next`` [B, 1, N, 5], ``mask`` [B, N]. Surface
     distances d = |p_r - p_o| - r_r - r_o at the end of the step: any d < 0 -> collision
-    penalty; else robot within its radius of the goal -> success reward; else d_min < 0.2 ->
-    (d_min - 0.2) * 0.5 * dt; else 0. Padding rows never count. Returns [B, A].
+    penalty; else robot within its radius of the goal -> success reward; else d_min <
+    discomfort_dist -> (d_min - discomfort_dist) * discomfort_factor * dt; else 0 (constants:
+    ``reward``, :class:`cdplan.runtime.RewardConstants`). Padding rows never count. Returns
+    [B, A].
     """
-    diff = (
-        robot_next[..., ROBOT_POS].unsqueeze(-2)
-        - obstacles_next[..., OBSTACLE_PX : OBSTACLE_PY + 1]
-    )
+    diff = robot_next[..., ROBOT_POS].unsqueeze(-2) - obstacles_next[..., OBSTACLE_POS]
     radius = robot_next[..., ROBOT_RADIUS : ROBOT_RADIUS + 1]
     dist = torch.sqrt((diff * diff).sum(dim=-1)) - radius - obstacles_next[..., OBSTACLE_RADIUS]
     dist = torch.where(mask.unsqueeze(1) > 0.5, dist, 1e9)
     dmin = dist.min(dim=-1).values  # N >= 1 guaranteed by the caller's pad row
     g = robot_next[..., ROBOT_POS] - robot_next[..., ROBOT_GOAL]
     reached = torch.sqrt((g * g).sum(dim=-1)) < robot_next[..., ROBOT_RADIUS]
-    discomfort = torch.where(
-        dmin < discomfort_dist, (dmin - discomfort_dist) * discomfort_factor * dt, 0.0
-    )
-    r = torch.where(reached, success_reward, discomfort)
-    return torch.where(dmin < 0, collision_penalty, r)
+    near = reward.discomfort_dist
+    discomfort = torch.where(dmin < near, (dmin - near) * reward.discomfort_factor * dt, 0.0)
+    r = torch.where(reached, reward.success_reward, discomfort)
+    return torch.where(dmin < 0, reward.collision_penalty, r)
 
 
 def append_pad_row(robot: torch.Tensor, obstacles: torch.Tensor, mask: torch.Tensor):

@@ -33,6 +33,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from cdplan.runtime import discount
+
 from .causal import CausalArrays
 from .checkpoint import (
     CHECKPOINT_NAME,
@@ -74,7 +76,7 @@ LOG_NAME = "log.csv"
 
 def discounted_returns(rewards: list[float], dt: float, v_pref: float, gamma: float) -> np.ndarray:
     """Monte-Carlo targets: value_t = sum_{j >= t} gamma^((j - t) * dt * v_pref) * r_j."""
-    g = gamma ** (dt * v_pref)
+    g = discount(gamma, dt, v_pref)
     out = np.zeros(len(rewards), dtype=np.float64)
     acc = 0.0
     for t in range(len(rewards) - 1, -1, -1):
@@ -345,8 +347,8 @@ class _Run:
                 for _ in range(n * cfg.batches_per_episode):
                     b = self.memory.sample(cfg.batch_size, self.gen)
                     v_pref = b["rpart"][:, 0, RPART_V_PREF]  # of the first state lag
-                    discount = torch.pow(torch.full_like(v_pref, cfg.gamma), cfg.time_step * v_pref)
-                    y = b["reward"] + (1.0 - b["done"]) * discount * b["target_value"]
+                    g = discount(cfg.gamma, cfg.time_step, v_pref)
+                    y = b["reward"] + (1.0 - b["done"]) * g * b["target_value"]
                     y = torch.where(b["fixed"] > 0.5, b["fixed_value"], y)
                     losses.append(self.sgd_step(b, y, self.optimizer))
             self.episode = e0 + n

@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from cdplan.runtime import discount
+
 FORMAT = "cdplan-episode"
 VERSION = 1
 #: Outcome of a track: still running, or how it ended (CrowdNav's three terminal events).
@@ -200,7 +202,7 @@ class Track:
         last = len(self.frames) - 1 if upto is None else min(int(upto), len(self.frames) - 1)
         frames = self.frames[: last + 1]
         rewards = [f.reward for f in frames[1:]]
-        disc = sum(gamma ** (k * dt * self.v_pref) * r for k, r in enumerate(rewards) if r != 0.0)
+        disc = sum(discount(gamma, k * dt, self.v_pref) * r for k, r in enumerate(rewards) if r)
         if frames and frames[-1].min_distance_so_far is not None:
             dmin = frames[-1].min_distance_so_far
         else:

@@ -47,7 +47,13 @@ def test_metadata_holds_the_versioned_spec(causal):
     onnx.checker.check_model(model, full_check=True)
     meta = {p.key: p.value for p in model.metadata_props}
     d = json.loads(meta[METADATA_KEY])
-    assert d["format_version"] == 1 and d["backbone"] == "lstm-rl"
+    assert d["format_version"] == 2 and d["backbone"] == "lstm-rl"
+    assert d["reward"] == {
+        "success_reward": 1.0,
+        "collision_penalty": -0.25,
+        "discomfort_dist": 0.2,
+        "discomfort_factor": 0.5,
+    }
     assert d["state"] == {"name": "causal", "state_lags": [0, 1], "action_lags": [1]}
     assert d["actions"]["count"] == 81 and len(d["actions"]["headings_rad"]) == 16
     assert d["dt"] == 0.25 and d["gamma"] == 0.9
@@ -176,3 +182,16 @@ def test_sim_samples_follow_the_first_tick_rule():
         assert samples[start].past_obs[0] is samples[start].obs
         for t in range(start + 1, start + 6):
             assert samples[t].past_obs[0] is samples[t - 1].obs
+
+
+def test_the_reward_constants_travel_to_the_model_spec(tmp_path):
+    from cdplan.runtime import RewardConstants
+    from cdplan.train.checkpoint import atomic_torch_save, load_decision_module, model_payload
+
+    custom = RewardConstants(collision_penalty=-1.0, discomfort_dist=0.3)
+    module = DecisionModule(backbone="lstm-rl", state="causal", reward=custom)
+    atomic_torch_save(model_payload(module, {}), tmp_path / "model.pt")
+    loaded = load_decision_module(tmp_path / "model.pt")
+    assert loaded.reward == custom
+    spec = export_onnx(loaded, tmp_path / "m.onnx")
+    assert spec.reward == custom and Planner.load(tmp_path / "m.onnx").spec.reward == custom

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -81,7 +82,7 @@ def test_model_without_metadata_is_refused(model_dir, tmp_path):
     [
         (
             lambda d: d.update(format_version=99),
-            r"unknown format version 99; this cdplan understands \[1\]",
+            r"unknown format version 99; this cdplan understands \[1, 2\]",
         ),
         (lambda d: d.update(format="other"), r"field 'format' expected 'cdplan.planner'"),
         (lambda d: d["actions"].update(count=25), "wrong action count: expected 81, got 25"),
@@ -95,7 +96,23 @@ def test_model_without_metadata_is_refused(model_dir, tmp_path):
             "state_lags: expected distinct increasing",
         ),
         (lambda d: "{not json", "is not valid JSON"),
-        (lambda d: d.update(colour="red"), r"unknown fields \['colour'\] for format version 1"),
+        (lambda d: d.update(colour="red"), r"unknown fields \['colour'\] for format version 2"),
+        (lambda d: d.pop("reward"), "model spec: missing field 'reward'"),
+        (
+            lambda d: d["reward"].pop("discomfort_dist"),
+            re.escape(
+                "model spec: reward: expected fields ['collision_penalty', 'discomfort_dist', "
+                "'discomfort_factor', 'success_reward'], missing ['discomfort_dist'], unknown []"
+            ),
+        ),
+        (
+            lambda d: d["reward"].update(success_reward="big"),
+            "reward: field 'success_reward' expected a finite number, got 'big'",
+        ),
+        (
+            lambda d: d.update(format_version=1),
+            r"unknown fields \['reward'\] for format version 1",
+        ),
     ],
 )
 def test_model_with_unknown_spec_is_refused(model_dir, tmp_path, edit, match):
