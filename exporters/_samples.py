@@ -59,16 +59,24 @@ def _random_obs(rng: np.random.Generator, n: int) -> Observation:
 
 
 def random_samples(
-    spec: StateSpec, count: int, *, seed: int = 0, max_obstacles: int = 20
+    spec: StateSpec,
+    count: int,
+    *,
+    seed: int = 0,
+    max_obstacles: int = 20,
+    n_obstacles: int | None = None,
 ) -> list[Sample]:
-    """``count`` random states with 0..max_obstacles obstacles and random history."""
+    """``count`` random states with 0..max_obstacles obstacles and random history
+    (``n_obstacles``: exactly that many in every observation, history included)."""
     rng = np.random.default_rng(seed)
+
+    def n() -> int:
+        return int(rng.integers(0, max_obstacles + 1)) if n_obstacles is None else n_obstacles
+
     out = []
     for _ in range(count):
-        obs = _random_obs(rng, int(rng.integers(0, max_obstacles + 1)))
-        past = tuple(
-            _random_obs(rng, int(rng.integers(0, max_obstacles + 1))) for _ in spec.history_obs_lags
-        )
+        obs = _random_obs(rng, n())
+        past = tuple(_random_obs(rng, n()) for _ in spec.history_obs_lags)
         acts = tuple(
             action_set(obs.v_pref)[int(rng.integers(0, 81))] for _ in spec.history_action_lags
         )

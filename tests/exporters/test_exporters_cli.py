@@ -51,7 +51,11 @@ def test_cdplan_export_writes_a_verified_graph(run_dir, tmp_path, capsys):
     assert report["ok"] and report["parity"]["samples"] == 120
     assert report["parity"]["mismatches"] == 0
     assert report["source_checkpoint"].endswith("model.pt")
-    assert 0.0 <= report["int8"]["against_float"]["identical_actions"] <= 1.0
+    # An untrained module's q are nearly flat (spread ~1e-3), so int8's q error (2e-3 here)
+    # flips about a quarter of its actions: 0.725 measured on these deterministic 120 samples.
+    # A broken int8 graph (wrong scales, dropped weights) falls towards chance (1/81).
+    int8 = report["int8"]["against_float"]
+    assert int8["identical_actions"] >= 0.6 and int8["max_q_diff"] < 0.01
     planner = Planner.load(out)
     assert planner.spec.training["scenario"] == "circle-crossing"
     assert planner.spec.training["summary"]["wall_time"] == 12.5

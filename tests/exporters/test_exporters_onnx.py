@@ -138,16 +138,32 @@ def test_fixed_obstacles_variant(tmp_path):
 
 
 def test_int8_quantization(causal, tmp_path):
-    module, path, _ = causal
+    _, path, _ = causal
     qpath = tmp_path / "q.onnx"
     spec = quantize_int8(path, qpath)
     assert spec.quantization == "int8-dynamic"
-    planner = Planner.load(qpath)
-    assert planner.spec.quantization == "int8-dynamic"
+    assert Planner.load(qpath).spec.quantization == "int8-dynamic"
+
+
+def test_int8_keeps_the_bundled_planners_decisions_often(tmp_path):
+    """int8 of the trained causal planner on 200 simulator ticks: 0.445 of its actions are
+    the float graph's (max |q diff| 0.034), measured with these seeds. The bound 0.35 is 3x
+    the agreement of the two bundled float planners with each other on the same ticks (0.125)
+    and 28x chance (1/81): a broken quantization (wrong scales, lost weights) falls below it.
+    int8 is an option with this known cost (docs/models.md), not a lossless speed-up."""
+    from cdplan.runtime import bundled_model_path
+
+    src = bundled_model_path("cd-lstm-rl")
+    if not src.is_file():
+        pytest.skip("bundled model 'cd-lstm-rl' not installed")
+    quantize_int8(src, tmp_path / "q.onnx")
+    spec = Planner.load(src).spec.state
     report = compare(
-        onnx_runner(path), onnx_runner(qpath), random_samples(module.spec, 50, seed=5), module.spec
+        onnx_runner(src), onnx_runner(tmp_path / "q.onnx"), sim_samples(spec, 200, seed=7), spec
     )
-    assert report.samples == 50 and 0.0 <= report.identical_actions <= 1.0
+    assert report.samples == 200
+    assert report.identical_actions >= 0.35, report.to_dict()
+    assert report.max_q_diff < 0.1, report.to_dict()
 
 
 def test_export_errors(tmp_path):
