@@ -10,13 +10,19 @@ Measures, in one run and on one thread each:
 * ``step_batch`` throughput (decisions per second) for several robot counts at n = 10;
 * with ``--baseline OLD.onnx``: the same ``Planner.step`` through another graph (e.g. an
   earlier export of the same run), timed interleaved call by call with the main graph so both
-  see the same machine load, and the speed-up ratio.
+  see the same machine load, and the speed-up ratio;
+* with ``--baseline-rev REV`` (and nothing else): the same graph through the runtime package
+  ``cdplan/runtime`` of git revision REV (``git archive`` into a temp dir, imported under
+  another module name) against the working tree's runtime, interleaved call by call, for
+  ``--n`` obstacle counts (default 10), in ``--rounds`` rounds: the median of both and of their
+  per-round ratio (old / new: > 1 = the new runtime is faster).
 
 Usage::
 
     python tools/bench_planner.py                       # bundled cd-lstm-rl + its trained run
     python tools/bench_planner.py --run runs/NAME --model model.onnx --json bench.json
     python tools/bench_planner.py --baseline old.onnx     # new graph vs old, side by side
+    python tools/bench_planner.py --baseline-rev 8a23b93 # this runtime vs that revision's
 
 The torch module comes from ``--run`` (a run dir or .pt; default: the causal paper run when it
 exists, else an untrained module: speed does not depend on the weights). The ONNX graph is
@@ -27,9 +33,14 @@ Numbers are wall-clock on a shared machine: read medians, and ratios from the sa
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import io
 import json
 import math
+import re
+import subprocess
 import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -158,6 +169,70 @@ def lstm_floor_ms(n: int, repeats: int, *, hidden: int = 50, features: int = 14)
     return float(np.median(_times(lambda: sess.run(None, {"x": x}), repeats)))
 
 
+def runtime_at_revision(rev: str, into: Path):
+    """Import ``cdplan/runtime`` of git revision ``rev`` as a separate package (its own module
+    name, so it lives beside the working tree's ``cdplan.runtime``). The runtime imports only
+    its own modules relatively, numpy and onnxruntime, so the archived package runs as is."""
+    tar = subprocess.run(
+        ["git", "archive", rev, "cdplan/runtime"], capture_output=True, check=True
+    ).stdout
+    with tarfile.open(fileobj=io.BytesIO(tar)) as t:
+        t.extractall(into, filter="data")
+    name = "cdplan_runtime_at_" + re.sub(r"\W", "_", rev)
+    root = into / "cdplan" / "runtime"
+    spec = importlib.util.spec_from_file_location(
+        name, root / "__init__.py", submodule_search_locations=[str(root)]
+    )
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def compare_runtimes(
+    rev: str, model: Path, n_values: list[int], repeats: int, rounds: int
+) -> list[dict]:
+    """``Planner.step`` of this runtime vs revision ``rev``'s on the same graph (see --help)."""
+    from cdplan.runtime import Planner
+    from exporters._speed import scene
+
+    with tempfile.TemporaryDirectory() as tmp:
+        old_rt = runtime_at_revision(rev, Path(tmp))
+        new, old = Planner.load(model, threads=1), old_rt.Planner.load(model, threads=1)
+        out = []
+        for n in n_values:
+            o = scene(n, seed=n)
+            # each runtime gets its own validated Observation (the classes differ)
+            o_old = old_rt.Observation.create(
+                robot_pos=o.robot_pos,
+                robot_vel=o.robot_vel,
+                goal=o.goal,
+                v_pref=o.v_pref,
+                radius=o.radius,
+                obstacles=o.obstacles,
+            )
+            assert new.step(o).action == old.step(o_old).action
+            t_new, t_old, ratios = [], [], []
+            for _ in range(rounds):
+                a, b = _times_pair(lambda o=o: new.step(o), lambda o=o_old: old.step(o), repeats)
+                t_new.append(np.median(a))
+                t_old.append(np.median(b))
+                ratios.append(t_old[-1] / t_new[-1])
+            row = {
+                "n": n,
+                "new_ms": float(np.median(t_new)),
+                "old_ms": float(np.median(t_old)),
+                "x_old": float(np.median(ratios)),
+                "x_old_range": [float(min(ratios)), float(max(ratios))],
+            }
+            out.append(row)
+            print(
+                f"n = {n:>2}: this runtime {row['new_ms']:.3f} ms, {rev} {row['old_ms']:.3f} ms, "
+                f"old / new {row['x_old']:.3f} (rounds {min(ratios):.3f}..{max(ratios):.3f})"
+            )
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--run", default=None, help="run dir or .pt of the torch module")
@@ -172,8 +247,27 @@ def main(argv: list[str] | None = None) -> int:
         help="another .onnx graph to time beside --model, interleaved call by call "
         "(e.g. an earlier export); adds its median and the speed-up per n",
     )
+    ap.add_argument(
+        "--baseline-rev",
+        default=None,
+        help="git revision whose cdplan/runtime to time against this one on the same graph "
+        "(only that comparison runs)",
+    )
+    ap.add_argument("--n", type=int, nargs="+", default=[10], help="with --baseline-rev")
+    ap.add_argument("--rounds", type=int, default=5, help="with --baseline-rev (default 5)")
     ap.add_argument("--json", default=None, help="write the results as JSON here")
     args = ap.parse_args(argv)
+    if args.baseline_rev is not None:
+        from cdplan.runtime import bundled_model_path
+        from exporters._onnx import atomic_write_bytes
+
+        model = Path(args.model) if args.model else bundled_model_path("cd-lstm-rl")
+        print(f"graph {model}; {args.rounds} rounds x {args.repeats} interleaved calls; 1 thread")
+        rows = compare_runtimes(args.baseline_rev, model, args.n, args.repeats, args.rounds)
+        if args.json:
+            result = {"model": str(model), "baseline_rev": args.baseline_rev, "runtime": rows}
+            atomic_write_bytes(args.json, (json.dumps(result, indent=2) + "\n").encode())
+        return 0
 
     import torch
 

@@ -92,7 +92,8 @@ def write_observation(
     else:
         robot[ROBOT_POS] = obs.robot_pos - origin
         robot[ROBOT_GOAL] = obs.goal - origin
-        obstacles[:n, OBSTACLE_VEL.start :] = obs.obstacles[:, OBSTACLE_VEL.start :]
+        # float64 subtraction, then the cast to float32 by the assignment
+        obstacles[:n] = obs.obstacles
         obstacles[:n, OBSTACLE_POS] = obs.obstacles[:, OBSTACLE_POS] - origin
     robot[ROBOT_VEL] = obs.robot_vel
     robot[ROBOT_V_PREF] = obs.v_pref
@@ -167,20 +168,26 @@ def pack_inputs(
             raise ValueError(
                 "histories: pass either histories or past_observations / past_actions, not both"
             )
+        if len(histories) != b:
+            raise ValueError(f"histories: expected {b} (one per observation), got {len(histories)}")
+    history = bool(obs_lags or act_lags)  # the bundled models have none: the hot path skips it
+    past_obs: Sequence[Sequence[Observation]] = ()
+    past_act: Sequence[Sequence[np.ndarray]] = ()
+    if history and histories is not None:
         past = [history_of(spec, h) for h in histories]
-        past_observations = [p[0] for p in past]
-        past_actions = [p[1] for p in past]
-    past_obs = past_observations if past_observations is not None else [()] * b
-    past_act = past_actions if past_actions is not None else [()] * b
-    for name, got, want in (
-        ("past_observations", past_obs, len(obs_lags)),
-        ("past_actions", past_act, len(act_lags)),
-    ):
-        if len(got) != b or any(len(p) != want for p in got):
-            raise ValueError(
-                f"{name}: expected {b} entries of {want} (the spec's history lags), "
-                f"got {[len(p) for p in got]}"
-            )
+        past_obs, past_act = [p[0] for p in past], [p[1] for p in past]
+    elif history or past_observations or past_actions:
+        past_obs = past_observations if past_observations is not None else [()] * b
+        past_act = past_actions if past_actions is not None else [()] * b
+        for name, got, want in (
+            ("past_observations", past_obs, len(obs_lags)),
+            ("past_actions", past_act, len(act_lags)),
+        ):
+            if len(got) != b or any(len(p) != want for p in got):
+                raise ValueError(
+                    f"{name}: expected {b} entries of {want} (the spec's history lags), "
+                    f"got {[len(p) for p in got]}"
+                )
     widths = [_width([o.n_obstacles for o in observations], rows, "obstacles")]
     for j, k in enumerate(obs_lags):
         counts = [p[j].n_obstacles for p in past_obs]
@@ -194,16 +201,18 @@ def pack_inputs(
                 cache.clear()
             cache[key] = feed
     robot, obst, mask = feed["robot"], feed["obstacles"], feed["obstacle_mask"]
+    for i, o in enumerate(observations):
+        write_observation(robot[i], obst[i], mask[i], o, o.robot_pos)
+    if not history:
+        return feed
     lagged = [
         (feed["robot" + s], feed["obstacles" + s], feed["obstacle_mask" + s])
         for s in map(lag_suffix, obs_lags)
     ]
     actions = [feed[f"action_lag{m}"] for m in act_lags]
     for i, o in enumerate(observations):
-        origin = o.robot_pos
-        write_observation(robot[i], obst[i], mask[i], o, origin)
         for (r_k, o_k, m_k), p in zip(lagged, past_obs[i], strict=True):
-            write_observation(r_k[i], o_k[i], m_k[i], p, origin)
+            write_observation(r_k[i], o_k[i], m_k[i], p, o.robot_pos)
         for a, v in zip(actions, past_act[i], strict=True):
             a[i] = v
     return feed

@@ -27,8 +27,8 @@ reward               (version 2) the look-ahead's reward constants ``{"success_r
 
 **Version history.**
 
-* **1** (cdplan 0.1 until the reward block, the bundled ``cd-lstm-rl`` / ``lstm-rl`` files): the keys above
-  without ``reward``; the constants were implied. Still read: a version-1 spec gets
+* **1** (cdplan 0.1 before the reward block; the bundled ``cd-lstm-rl`` / ``lstm-rl``): the keys
+  above without ``reward``; the constants were implied. Still read: a version-1 spec gets
   :data:`~cdplan.runtime.DEFAULT_REWARD` (the constants every version-1 model was trained and
   exported with), and its graph is used unchanged.
 * **2**: adds the required ``reward`` block. Written by the exporter from the decision

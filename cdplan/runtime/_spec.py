@@ -17,7 +17,7 @@ runtime's history buffer must hold, and exactly the history inputs of the export
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True, slots=True)
@@ -26,6 +26,9 @@ class StateSpec:
 
     state_lags: tuple[int, ...]
     action_lags: tuple[int, ...] = ()
+    # derived once (read on every planner tick); not part of equality or repr
+    _history_obs: tuple[int, ...] = field(init=False, repr=False, compare=False)
+    _history_actions: tuple[int, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self.state_lags:
@@ -42,16 +45,20 @@ class StateSpec:
             raise ValueError(
                 f"action_lags: expected distinct increasing lags >= 1, got {self.action_lags}"
             )
+        object.__setattr__(self, "_history_obs", tuple(k - 1 for k in self.state_lags if k >= 2))
+        object.__setattr__(
+            self, "_history_actions", tuple(m - 1 for m in self.action_lags if m >= 2)
+        )
 
     @property
     def history_obs_lags(self) -> tuple[int, ...]:
         """Past observations needed at decision time, as lags from now (1 = S_{t-1})."""
-        return tuple(k - 1 for k in self.state_lags if k >= 2)
+        return self._history_obs
 
     @property
     def history_action_lags(self) -> tuple[int, ...]:
         """Past actions needed at decision time, as lags from the current tick (1 = v_{t-1})."""
-        return tuple(m - 1 for m in self.action_lags if m >= 2)
+        return self._history_actions
 
     def to_dict(self) -> dict[str, list[int]]:
         return {"state_lags": list(self.state_lags), "action_lags": list(self.action_lags)}
