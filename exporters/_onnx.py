@@ -16,8 +16,16 @@ from typing import Any
 
 from cdplan._version import __version__
 from cdplan.files import atomic_write, sha256_file
-from cdplan.runtime._model_spec import METADATA_KEY, OUTPUT_NAMES, ModelSpec, graph_input_names
-from cdplan.runtime._spec import StateSpec
+from cdplan.runtime import (
+    DEFAULT_REWARD,
+    METADATA_KEY,
+    OUTPUT_NAMES,
+    ModelSpec,
+    RewardConstants,
+    StateSpec,
+    graph_input_names,
+    lag_suffix,
+)
 
 #: Shapes of the example inputs used for tracing; not 0/1 so nothing gets specialised on them.
 _TRACE_BATCH = 2
@@ -47,6 +55,16 @@ def module_spec(module: Any) -> tuple[str, str, StateSpec, float, float]:
     return str(module.backbone), str(module.state), spec, float(module.dt), float(module.gamma)
 
 
+def module_reward(module: Any) -> RewardConstants:
+    """The module's look-ahead reward constants (``module.reward``; absent: the defaults)."""
+    reward = getattr(module, "reward", DEFAULT_REWARD)
+    if not isinstance(reward, RewardConstants):
+        raise ValueError(
+            f"module.reward: expected a cdplan.runtime.RewardConstants, got {reward!r}"
+        )
+    return reward
+
+
 def example_inputs(spec: StateSpec, *, batch: int, rows: int, seed: int = 0) -> tuple:
     """Plausible random inputs (torch tensors) in graph-input order, for tracing and smoke runs."""
     import torch
@@ -73,12 +91,11 @@ def example_inputs(spec: StateSpec, *, batch: int, rows: int, seed: int = 0) -> 
 
 
 def _dynamic_axes(spec: StateSpec, fixed_obstacles: int | None) -> dict[str, dict[int, str]]:
-    axes: dict[str, dict[int, str]] = {}
-    for name in graph_input_names(spec):
-        axes[name] = {0: "batch"}
-        if fixed_obstacles is None and name.startswith("obstacle"):
-            suffix = name.rsplit("_lag", 1)[1] if "_lag" in name else ""
-            axes[name][1] = f"n_obstacles{'_lag' + suffix if suffix else ''}"
+    axes: dict[str, dict[int, str]] = {name: {0: "batch"} for name in graph_input_names(spec)}
+    if fixed_obstacles is None:
+        for suffix in ("", *map(lag_suffix, spec.history_obs_lags)):
+            for name in ("obstacles", "obstacle_mask"):
+                axes[name + suffix][1] = "n_obstacles" + suffix
     for name in OUTPUT_NAMES:
         axes[name] = {0: "batch"}
     return axes
@@ -178,6 +195,7 @@ def export_onnx(
         fixed_obstacles=fixed_obstacles,
         training=dict(meta.get("training") or {}),
         provenance=prov,
+        reward=module_reward(module),
     )
     rows = fixed_obstacles if fixed_obstacles is not None else _TRACE_ROWS
     args = example_inputs(state, batch=_TRACE_BATCH, rows=rows)

@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 
 from cdplan.files import atomic_write
-from cdplan.runtime._model_spec import METADATA_KEY, ModelSpec
+from cdplan.runtime import METADATA_KEY, ModelSpec
 
 from ._onnx import set_spec_metadata
 

@@ -32,6 +32,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..runtime import DEFAULT_REWARD
 from ..runtime._actions import N_ACTIONS, action_set
 from ..runtime._observation import Observation
 from .cases import Case, SpawnConfig, check_obstacles, check_scenario, sample_case
@@ -142,10 +143,10 @@ class CrowdNavEnv(gym.Env):
         obstacle_v_pref: float | None = None,
         circle_radius: float | None = None,
         square_width: float | None = None,
-        success_reward: float = 1.0,
-        collision_penalty: float = -0.25,
+        success_reward: float = DEFAULT_REWARD.success_reward,
+        collision_penalty: float = DEFAULT_REWARD.collision_penalty,
         discomfort_dist: float | None = None,
-        discomfort_penalty_factor: float = 0.5,
+        discomfort_penalty_factor: float = DEFAULT_REWARD.discomfort_factor,
         action_mode: str = "velocity",
         collision_check: str = "moving",
         render_mode: str | None = None,

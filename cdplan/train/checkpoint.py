@@ -87,7 +87,11 @@ def load_decision_module(path: str | os.PathLike) -> DecisionModule:
         raise ValueError(f"path: {str(p)!r} holds no decision module (no 'module' entry)")
     m = d["module"]
     module = DecisionModule(
-        backbone=m["backbone"], state=m["state"], dt=float(m["dt"]), gamma=float(m["gamma"])
+        backbone=m["backbone"],
+        state=m["state"],
+        dt=float(m["dt"]),
+        gamma=float(m["gamma"]),
+        reward=m.get("reward"),  # absent in checkpoints written before the reward constants
     )
     module.value.load_state_dict(d["value_state"])
     module.eval()

@@ -23,22 +23,22 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from cdplan.runtime import StateSpec, state_spec
-from cdplan.runtime._actions import unit_action_set
+from cdplan.runtime import (
+    DEFAULT_REWARD,
+    OUTPUT_NAMES,
+    ROBOT_V_PREF,
+    RewardConstants,
+    discount,
+    graph_input_names,
+    state_spec,
+    unit_action_set,
+)
 
 from .features import append_pad_row, lookahead_reward, propagate
 from .value import ValueNetwork, rotate_actions
 
-OUTPUT_NAMES = ["q", "action", "velocity"]
-
-
-def history_input_names(spec: StateSpec) -> list[str]:
-    """Names of the history inputs, in ``forward``'s positional order."""
-    names: list[str] = []
-    for k in spec.history_obs_lags:
-        names += [f"robot_lag{k}", f"obstacles_lag{k}", f"obstacle_mask_lag{k}"]
-    names += [f"action_lag{m}" for m in spec.history_action_lags]
-    return names
+#: ``robot[:, V_PREF]`` keeps the column axis ([B, 1]) for broadcasting.
+V_PREF = slice(ROBOT_V_PREF, ROBOT_V_PREF + 1)
 
 
 class DecisionModule(nn.Module):
@@ -46,10 +46,20 @@ class DecisionModule(nn.Module):
 
     Keyword-only: ``backbone`` (``lstm-rl`` | ``sarl`` | ``crit-lstm``), ``state`` (a variant
     name of :func:`cdplan.runtime.state_spec`), ``dt`` (s, the control period), ``gamma``
-    (discount per second of travel at v_pref; q uses ``gamma ** (dt * v_pref)``).
+    (discount per second of travel at v_pref; q uses ``gamma ** (dt * v_pref)``), ``reward``
+    (the look-ahead's :class:`cdplan.runtime.RewardConstants`, default the paper's; recorded in
+    the exported model spec).
     """
 
-    def __init__(self, *, backbone: str, state: str, dt: float = 0.25, gamma: float = 0.9):
+    def __init__(
+        self,
+        *,
+        backbone: str,
+        state: str,
+        dt: float = 0.25,
+        gamma: float = 0.9,
+        reward: RewardConstants | dict | None = None,
+    ):
         super().__init__()
         if not dt > 0:
             raise ValueError(f"dt: expected a positive time step (s), got {dt}")
@@ -60,8 +70,17 @@ class DecisionModule(nn.Module):
         self.spec = state_spec(state)
         self.dt = float(dt)
         self.gamma = float(gamma)
+        if reward is None:
+            reward = DEFAULT_REWARD
+        elif isinstance(reward, dict):
+            reward = RewardConstants.from_dict(reward)
+        elif not isinstance(reward, RewardConstants):
+            raise ValueError(
+                f"reward: expected a RewardConstants, a dict or None, got {type(reward).__name__}"
+            )
+        self.reward = reward
         self.value = ValueNetwork(backbone=backbone, spec=self.spec)
-        self.input_names = ["robot", "obstacles", "obstacle_mask", *history_input_names(self.spec)]
+        self.input_names = list(graph_input_names(self.spec))
         self.output_names = list(OUTPUT_NAMES)
         self.register_buffer(
             "unit_actions",
@@ -76,14 +95,20 @@ class DecisionModule(nn.Module):
 
     def config(self) -> dict:
         """Plain config that rebuilds this module (stored in checkpoints and ONNX metadata)."""
-        return {"backbone": self.backbone, "state": self.state, "dt": self.dt, "gamma": self.gamma}
+        return {
+            "backbone": self.backbone,
+            "state": self.state,
+            "dt": self.dt,
+            "gamma": self.gamma,
+            "reward": self.reward.to_dict(),
+        }
 
     def reapply_constraints(self) -> None:
         self.value.reapply_constraints()
 
     def action_velocities(self, robot: torch.Tensor) -> torch.Tensor:
         """The 81 world-frame action velocities of each row, [B, 81, 2], scaled by v_pref."""
-        return self.unit_actions.unsqueeze(0) * robot[:, 6:7].unsqueeze(-1)
+        return self.unit_actions.unsqueeze(0) * robot[:, V_PREF].unsqueeze(-1)
 
     def _propagated(
         self,
@@ -92,8 +117,9 @@ class DecisionModule(nn.Module):
         obstacle_mask: torch.Tensor,
         history: tuple[torch.Tensor, ...],
     ) -> tuple[torch.Tensor, ...]:
-        """Shared start of both paths: check the history count, append the pad row, the 81
-        candidate velocities, constant-velocity propagation and R(S_t, a).
+        """Start of the decision (and of the tests' per-lag reference): check the history count,
+        append the pad row, the 81 candidate velocities, constant-velocity propagation and
+        R(S_t, a).
 
         Returns ``(obstacles, mask, velocities, robot_next, obstacles_next, reward)``.
         """
@@ -107,52 +133,8 @@ class DecisionModule(nn.Module):
         obst, mask = append_pad_row(robot, obstacles, obstacle_mask)
         vel = self.action_velocities(robot)
         robot_next, obst_next = propagate(robot, obst, vel, self.dt)
-        reward = lookahead_reward(robot_next, obst_next, mask, self.dt)
+        reward = lookahead_reward(robot_next, obst_next, mask, self.dt, reward=self.reward)
         return obst, mask, vel, robot_next, obst_next, reward
-
-    def lookahead(
-        self,
-        robot: torch.Tensor,
-        obstacles: torch.Tensor,
-        obstacle_mask: torch.Tensor,
-        *history: torch.Tensor,
-    ):
-        """Everything before V: ``(states, actions, velocities, reward, groups)``.
-
-        ``states`` / ``actions`` are the causal states C_{t+1|a} of all 81 candidates in
-        :meth:`ValueNetwork.forward`'s layout (leading dims [B, 81] or broadcastable [B, 1]),
-        ``velocities`` [B, 81, 2] the candidates (world frame, m/s), ``reward`` [B, 81] = R(S_t, a),
-        ``groups`` the encoder-call grouping for :meth:`ValueNetwork.forward`.
-        """
-        spec = self.spec
-        obst, mask, vel, robot_next, obst_next, reward = self._propagated(
-            robot, obstacles, obstacle_mask, history
-        )
-
-        past_obs: dict[int, tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = {}
-        i = 0
-        for k in spec.history_obs_lags:
-            r_k, o_k, m_k = history[i : i + 3]
-            o_k, m_k = append_pad_row(r_k, o_k, m_k)
-            past_obs[k] = (r_k.unsqueeze(1), o_k.unsqueeze(1), m_k.unsqueeze(1))
-            i += 3
-        past_act = {m: history[i + j].unsqueeze(1) for j, m in enumerate(spec.history_action_lags)}
-
-        states = []
-        for k in spec.state_lags:
-            if k == 0:  # S_{t+1|a}: the predicted joint state, one per candidate
-                states.append((robot_next, obst_next, mask.unsqueeze(1)))
-            elif k == 1:  # S_t: the current observation, shared by all candidates
-                states.append((robot.unsqueeze(1), obst.unsqueeze(1), mask.unsqueeze(1)))
-            else:  # S_{t+1-k}: history input *_lag{k-1}
-                states.append(past_obs[k - 1])
-        # action lag 1 is the candidate itself; lag m >= 2 is v_{t+1-m} = action_lag{m-1}
-        actions = [vel if m == 1 else past_act[m - 1] for m in spec.action_lags]
-        # S_{t+1|a} and S_t share the obstacle axis (N + 1): one encoder call for both.
-        shared = [i for i, k in enumerate(spec.state_lags) if k <= 1]
-        groups = [shared] if shared else []
-        groups += [[i] for i, k in enumerate(spec.state_lags) if k >= 2]
-        return states, actions, vel, reward, groups
 
     def forward(
         self,
@@ -163,7 +145,8 @@ class DecisionModule(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(q [B, 81] float32, action [B] int64, velocity [B, 2] float32)``; see the class."""
         spec = self.spec
-        # The same states as :meth:`lookahead` (tested equal), built for a lean graph: the
+        # The causal states C_{t+1|a} of the module docstring, built for a lean graph (tested
+        # equal to a per-lag reference, tests/train/decision_reference.py): the
         # lags S_{t+1|a} (81 candidates) and S_t (1) are stacked on one axis and go through
         # ONE feature pass, ONE sort and ONE encoder call; the obstacles of the stack are
         # picked per entry by a constant selector (propagated for candidates, current for S_t).
@@ -201,9 +184,8 @@ class DecisionModule(nn.Module):
         k0 = spec.state_lags[0]
         rotated = rotate_actions(robots[k0] if k0 <= 1 else first_robot[k0], actions)
         v = self.value.head_value([blocks[k] for k in spec.state_lags], rotated)
-        v_pref = robot[:, 6:7]
-        discount = torch.pow(self.gamma, self.dt * v_pref)
-        q = reward + discount * v  # v: [B, 81] (or [B, 1], broadcast)
+        v_pref = robot[:, V_PREF]
+        q = reward + discount(self.gamma, self.dt, v_pref) * v  # v: [B, 81] (or [B, 1], broadcast)
         action = torch.argmax(q, dim=1)
         # = vel[b, action[b]]: the same product, picked from the constant unit set (one Gather,
         # no batch-dependent gather/squeeze chain in the graph)

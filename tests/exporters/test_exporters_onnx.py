@@ -47,7 +47,13 @@ def test_metadata_holds_the_versioned_spec(causal):
     onnx.checker.check_model(model, full_check=True)
     meta = {p.key: p.value for p in model.metadata_props}
     d = json.loads(meta[METADATA_KEY])
-    assert d["format_version"] == 1 and d["backbone"] == "lstm-rl"
+    assert d["format_version"] == 2 and d["backbone"] == "lstm-rl"
+    assert d["reward"] == {
+        "success_reward": 1.0,
+        "collision_penalty": -0.25,
+        "discomfort_dist": 0.2,
+        "discomfort_factor": 0.5,
+    }
     assert d["state"] == {"name": "causal", "state_lags": [0, 1], "action_lags": [1]}
     assert d["actions"]["count"] == 81 and len(d["actions"]["headings_rad"]) == 16
     assert d["dt"] == 0.25 and d["gamma"] == 0.9
@@ -132,16 +138,32 @@ def test_fixed_obstacles_variant(tmp_path):
 
 
 def test_int8_quantization(causal, tmp_path):
-    module, path, _ = causal
+    _, path, _ = causal
     qpath = tmp_path / "q.onnx"
     spec = quantize_int8(path, qpath)
     assert spec.quantization == "int8-dynamic"
-    planner = Planner.load(qpath)
-    assert planner.spec.quantization == "int8-dynamic"
+    assert Planner.load(qpath).spec.quantization == "int8-dynamic"
+
+
+def test_int8_keeps_the_bundled_planners_decisions_often(tmp_path):
+    """int8 of the trained causal planner on 200 simulator ticks: 0.445 of its actions are
+    the float graph's (max |q diff| 0.034), measured with these seeds. The bound 0.35 is 3x
+    the agreement of the two bundled float planners with each other on the same ticks (0.125)
+    and 28x chance (1/81): a broken quantization (wrong scales, lost weights) falls below it.
+    int8 is an option with this known cost (docs/models.md), not a lossless speed-up."""
+    from cdplan.runtime import bundled_model_path
+
+    src = bundled_model_path("cd-lstm-rl")
+    if not src.is_file():
+        pytest.skip("bundled model 'cd-lstm-rl' not installed")
+    quantize_int8(src, tmp_path / "q.onnx")
+    spec = Planner.load(src).spec.state
     report = compare(
-        onnx_runner(path), onnx_runner(qpath), random_samples(module.spec, 50, seed=5), module.spec
+        onnx_runner(src), onnx_runner(tmp_path / "q.onnx"), sim_samples(spec, 200, seed=7), spec
     )
-    assert report.samples == 50 and 0.0 <= report.identical_actions <= 1.0
+    assert report.samples == 200
+    assert report.identical_actions >= 0.35, report.to_dict()
+    assert report.max_q_diff < 0.1, report.to_dict()
 
 
 def test_export_errors(tmp_path):
@@ -176,3 +198,16 @@ def test_sim_samples_follow_the_first_tick_rule():
         assert samples[start].past_obs[0] is samples[start].obs
         for t in range(start + 1, start + 6):
             assert samples[t].past_obs[0] is samples[t - 1].obs
+
+
+def test_the_reward_constants_travel_to_the_model_spec(tmp_path):
+    from cdplan.runtime import RewardConstants
+    from cdplan.train.checkpoint import atomic_torch_save, load_decision_module, model_payload
+
+    custom = RewardConstants(collision_penalty=-1.0, discomfort_dist=0.3)
+    module = DecisionModule(backbone="lstm-rl", state="causal", reward=custom)
+    atomic_torch_save(model_payload(module, {}), tmp_path / "model.pt")
+    loaded = load_decision_module(tmp_path / "model.pt")
+    assert loaded.reward == custom
+    spec = export_onnx(loaded, tmp_path / "m.onnx")
+    assert spec.reward == custom and Planner.load(tmp_path / "m.onnx").spec.reward == custom
