@@ -258,15 +258,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None, help="write the results as JSON here")
     args = ap.parse_args(argv)
     if args.baseline_rev is not None:
+        from cdplan.files import atomic_write_json
         from cdplan.runtime import bundled_model_path
-        from exporters._onnx import atomic_write_bytes
 
         model = Path(args.model) if args.model else bundled_model_path("cd-lstm-rl")
         print(f"graph {model}; {args.rounds} rounds x {args.repeats} interleaved calls; 1 thread")
         rows = compare_runtimes(args.baseline_rev, model, args.n, args.repeats, args.rounds)
         if args.json:
             result = {"model": str(model), "baseline_rev": args.baseline_rev, "runtime": rows}
-            atomic_write_bytes(args.json, (json.dumps(result, indent=2) + "\n").encode())
+            atomic_write_json(args.json, result)
         return 0
 
     import torch

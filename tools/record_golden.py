@@ -37,9 +37,7 @@ from __future__ import annotations
 
 import argparse
 import io
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -105,19 +103,13 @@ def record(*, episodes: int, ticks_per_episode: int, seed: int, explore: float) 
 
 
 def save(path: Path, arrays: dict) -> None:
-    """``np.savez_compressed`` to ``path`` through a temp file and ``os.replace`` (atomic)."""
+    """``np.savez_compressed`` to ``path`` atomically (:func:`cdplan.files.atomic_write`)."""
+    from cdplan.files import atomic_write
+
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(buf.getvalue())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(path, buf.getvalue())
 
 
 def main(argv: list[str] | None = None) -> int:

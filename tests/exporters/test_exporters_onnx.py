@@ -202,11 +202,11 @@ def test_sim_samples_follow_the_first_tick_rule():
 
 def test_the_reward_constants_travel_to_the_model_spec(tmp_path):
     from cdplan.runtime import RewardConstants
-    from cdplan.train.checkpoint import atomic_torch_save, load_decision_module, model_payload
+    from cdplan.train.checkpoint import load_decision_module, model_payload, save_torch_atomic
 
     custom = RewardConstants(collision_penalty=-1.0, discomfort_dist=0.3)
     module = DecisionModule(backbone="lstm-rl", state="causal", reward=custom)
-    atomic_torch_save(model_payload(module, {}), tmp_path / "model.pt")
+    save_torch_atomic(tmp_path / "model.pt", model_payload(module, {}))
     loaded = load_decision_module(tmp_path / "model.pt")
     assert loaded.reward == custom
     spec = export_onnx(loaded, tmp_path / "m.onnx")
