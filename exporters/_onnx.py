@@ -17,6 +17,7 @@ from typing import Any
 from cdplan._version import __version__
 from cdplan.files import atomic_write, sha256_file
 from cdplan.runtime import (
+    ARENA_GOAL_DISTANCE_M,
     DEFAULT_REWARD,
     METADATA_KEY,
     OUTPUT_NAMES,
@@ -142,6 +143,10 @@ def set_spec_metadata(model: Any, spec: ModelSpec) -> None:
     entry.value = spec.to_json()
 
 
+def _pair(value: Any) -> tuple[float, float] | None:
+    return None if value is None else (float(value[0]), float(value[1]))
+
+
 def export_onnx(
     module: Any,
     path: str | os.PathLike[str],
@@ -175,11 +180,21 @@ def export_onnx(
             f"fixed_obstacles: expected None or an integer >= 1, got {fixed_obstacles!r}"
         )
     meta = dict(metadata or {})
-    unknown = sorted(set(meta) - {"training", "provenance", "checkpoint", "radius", "v_pref"})
+    known = {
+        "training",
+        "provenance",
+        "checkpoint",
+        "radius",
+        "v_pref",
+        "goal_range_m",
+        "v_pref_range",
+        "radius_range",
+    }
+    unknown = sorted(set(meta) - known)
     if unknown:
         raise ValueError(
             f"metadata: unknown keys {unknown}; expected training, provenance, checkpoint, "
-            f"radius, v_pref"
+            f"radius, v_pref, goal_range_m, v_pref_range, radius_range"
         )
     backbone, state_name, state, dt, gamma = module_spec(module)
     prov = provenance(meta.get("checkpoint"))
@@ -196,6 +211,9 @@ def export_onnx(
         training=dict(meta.get("training") or {}),
         provenance=prov,
         reward=module_reward(module),
+        goal_range_m=float(meta.get("goal_range_m", ARENA_GOAL_DISTANCE_M)),
+        v_pref_range=_pair(meta.get("v_pref_range")),
+        radius_range=_pair(meta.get("radius_range")),
     )
     rows = fixed_obstacles if fixed_obstacles is not None else _TRACE_ROWS
     args = example_inputs(state, batch=_TRACE_BATCH, rows=rows)

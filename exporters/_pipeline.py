@@ -10,6 +10,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cdplan.files import sha256_file
 
 from ._onnx import export_onnx
@@ -59,6 +61,24 @@ def training_metadata(checkpoint: Path) -> dict[str, Any]:
     return out
 
 
+def training_goal_range(training: dict[str, Any]) -> float:
+    """The farthest start-to-goal distance (m) of the robot in the run's training scenario.
+
+    Measured on the first 64 training cases of its scenario (the robot's start and goal do not
+    depend on the obstacle draw in the arena scenarios; long routes vary and take the maximum).
+    A run without a recorded scenario gets the arena's 8 m.
+    """
+    from cdplan.runtime import ARENA_GOAL_DISTANCE_M
+    from cdplan.sim import make_cases
+
+    scenario = training.get("scenario")
+    if not isinstance(scenario, str):
+        return ARENA_GOAL_DISTANCE_M
+    obstacles = training.get("obstacles") or [1, 1]
+    cases = make_cases(scenario, 64, (int(obstacles[0]), int(obstacles[1])), "train", 0)
+    return max(float(np.hypot(*(np.subtract(c.robot_goal, c.robot_start)))) for c in cases)
+
+
 def parity_samples(spec: Any, count: int, *, seed: int = 0) -> list[Sample]:
     """Half simulator rollouts (random actions, 0..20 obstacles), half random states."""
     n_sim = count // 2
@@ -96,10 +116,15 @@ def export_run(
     module = load_decision_module(checkpoint)
     output = Path(output)
     log(f"exporting to {output}")
+    training = training_metadata(checkpoint)
     spec = export_onnx(
         module,
         output,
-        metadata={"training": training_metadata(checkpoint), "checkpoint": str(checkpoint)},
+        metadata={
+            "training": training,
+            "checkpoint": str(checkpoint),
+            "goal_range_m": training_goal_range(training),
+        },
         opset=opset,
         fixed_obstacles=fixed_obstacles,
     )

@@ -4,6 +4,8 @@ from ._actions import N_ACTIONS as N_ACTIONS
 from ._actions import action_set as action_set
 from ._actions import unit_action_set as unit_action_set
 from ._command import Command as Command
+from ._goal import goal_reached as goal_reached
+from ._goal import intermediate_goal as intermediate_goal
 from ._history import HistoryBuffer as HistoryBuffer
 from ._layout import CURRENT_INPUTS as CURRENT_INPUTS
 from ._layout import OBSTACLE_POS as OBSTACLE_POS
@@ -31,6 +33,7 @@ from ._layout import history_of as history_of
 from ._layout import lag_suffix as lag_suffix
 from ._layout import pack_inputs as pack_inputs
 from ._layout import write_observation as write_observation
+from ._model_spec import ARENA_GOAL_DISTANCE_M as ARENA_GOAL_DISTANCE_M
 from ._model_spec import FORMAT_VERSION as FORMAT_VERSION
 from ._model_spec import METADATA_KEY as METADATA_KEY
 from ._model_spec import ModelSpec as ModelSpec

@@ -4,11 +4,14 @@
   goal tolerance to the goal. The default tolerance is the robot radius, which is CrowdNav's
   success rule and the one every planner was trained with (docs/simulator.md).
 * **Far goals** (:func:`intermediate_goal`): a value network only knows the goal distances it
-  saw in training (:attr:`cdplan.runtime.ModelSpec.goal_range_m`). For a goal farther than that,
-  the planner is given a *moving carrot*: the point ``carrot_m`` ahead of the robot on the straight
-  line from the robot to the real goal, recomputed every tick. Goals inside the trained range are
-  passed through untouched (the same array), so their commands are bit-identical to a planner
-  without the rule. The rule is a few lines of arithmetic, so a C++ caller of the graph can
+  saw in training (:attr:`cdplan.runtime.ModelSpec.goal_range_m`, R). For a goal at a distance
+  d > R, the planner is given a *moving carrot*: the point ``c(d) = max(carrot_m, 2 R - d)`` ahead
+  of the robot on the straight line from the robot to the real goal, recomputed every tick. The
+  ramp ``2 R - d`` makes the rule continuous at d = R (a robot that drifts just past R sees a
+  goal just inside it, not a jump to ``carrot_m``); from d = 2 R - carrot_m on, the carrot sits
+  ``carrot_m`` ahead. Goals inside the trained range are passed through untouched (the same
+  array), so their commands are bit-identical to a planner without the rule.
+  The rule is a few lines of arithmetic, so a C++ caller of the graph can
   apply it too (docs/runtime.md, "Outside the arena").
 """
 
@@ -31,11 +34,12 @@ def intermediate_goal(
 ) -> np.ndarray:
     """The goal the planner is given this tick (world frame, m).
 
-    ``goal`` itself when it is at most ``range_m`` away (the trained range); otherwise the point
-    ``carrot_m`` (<= ``range_m``) from ``robot_pos`` toward ``goal``, computed in float64.
+    ``goal`` itself when it is at most ``range_m`` (R) away; otherwise the point
+    ``max(carrot_m, 2 R - d)`` (<= R) from ``robot_pos`` toward ``goal``, in float64.
     """
     delta = np.asarray(goal, dtype=np.float64) - np.asarray(robot_pos, dtype=np.float64)
     d = math.hypot(float(delta[0]), float(delta[1]))
     if d <= range_m:
         return goal
-    return np.asarray(robot_pos, dtype=np.float64) + delta * (carrot_m / d)
+    ahead = max(carrot_m, 2.0 * range_m - d)
+    return np.asarray(robot_pos, dtype=np.float64) + delta * (ahead / d)

@@ -23,6 +23,12 @@ provenance           free-form: cdplan / torch / onnx versions, source checkpoin
 reward               (version 2) the look-ahead's reward constants ``{"success_reward": 1.0,
                      "collision_penalty": -0.25, "discomfort_dist": 0.2,
                      "discomfort_factor": 0.5}`` (:class:`cdplan.runtime.RewardConstants`)
+ranges               (version 2, optional) what the model was trained on: ``{"goal_distance_m":
+                     8.0, "v_pref": [1.0, 1.0], "radius": [0.3, 0.3]}`` (m, m/s, m). Absent
+                     (and in version 1): goal distance :data:`ARENA_GOAL_DISTANCE_M`, v_pref and
+                     radius exactly the ``defaults``. The planner refuses observations outside
+                     the v_pref and radius ranges and gives far goals a carrot inside the goal
+                     distance (docs/runtime.md, "Outside the arena")
 ===================  ============================================================================
 
 **Version history.**
@@ -31,8 +37,9 @@ reward               (version 2) the look-ahead's reward constants ``{"success_r
   above without ``reward``; the constants were implied. Still read: a version-1 spec gets
   :data:`~cdplan.runtime.DEFAULT_REWARD` (the constants every version-1 model was trained and
   exported with), and its graph is used unchanged.
-* **2**: adds the required ``reward`` block. Written by the exporter from the decision
-  module's constants. The graph interface is unchanged (the inputs' robot-centred frame is the
+* **2**: adds the required ``reward`` block (written by the exporter from the decision
+  module's constants) and the optional ``ranges`` block (from the training scenario).
+  The graph interface is unchanged (the inputs' robot-centred frame is the
   runtime's packing convention, valid for graphs of both versions since they are translation
   invariant).
 
@@ -57,6 +64,11 @@ METADATA_KEY = "cdplan.spec"
 FORMAT_NAME = "cdplan.planner"
 FORMAT_VERSION = 2
 KNOWN_FORMAT_VERSIONS = (1, 2)
+#: The goal distance every arena-trained model saw: CrowdNav's robot starts at (0, -4) with the
+#: goal at (0, 4), in circle- and square-crossing alike (docs/simulator.md).
+ARENA_GOAL_DISTANCE_M = 8.0
+#: Relative slack of the v_pref / radius range checks (float32 round trips of the same value).
+RANGE_RTOL = 1e-6
 ACTION_ORDER = "0 = stop; then index = 1 + heading_j * 5 + speed_i (CrowdNav product order)"
 #: The top-level keys of format version 1 (``training`` and ``provenance`` are free-form).
 _TOP_LEVEL_KEYS_V1 = frozenset(
@@ -78,7 +90,7 @@ _TOP_LEVEL_KEYS_V1 = frozenset(
     }
 )
 #: The top-level keys per known format version.
-_TOP_LEVEL_KEYS = {1: _TOP_LEVEL_KEYS_V1, 2: _TOP_LEVEL_KEYS_V1 | {"reward"}}
+_TOP_LEVEL_KEYS = {1: _TOP_LEVEL_KEYS_V1, 2: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges"}}
 #: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
 _ACTION_TOL = 1e-6
 
@@ -103,6 +115,32 @@ def _require(d: dict, key: str, kind: type | tuple[type, ...], where: str = "mod
     return value
 
 
+def _ranges(block: Any) -> dict[str, Any]:
+    """``ModelSpec`` keyword arguments from a ``ranges`` block (None: the defaults)."""
+    if block is None:
+        return {}
+    if not isinstance(block, dict):
+        raise ValueError(f"model spec: field 'ranges' expected dict, got {block!r}")
+    unknown = sorted(set(block) - {"goal_distance_m", "v_pref", "radius"})
+    if unknown:
+        raise ValueError(
+            f"model spec: ranges: unknown fields {unknown} (known: goal_distance_m, v_pref, radius)"
+        )
+    out: dict[str, Any] = {}
+    where = "model spec 'ranges'"
+    if "goal_distance_m" in block:
+        out["goal_range_m"] = float(_require(block, "goal_distance_m", (int, float), where))
+    for key in ("v_pref", "radius"):
+        if key in block:
+            pair = _require(block, key, list, where)
+            if len(pair) != 2 or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in pair
+            ):
+                raise ValueError(f"{where}: field {key!r} expected [low, high], got {pair!r}")
+            out[f"{key}_range"] = (float(pair[0]), float(pair[1]))
+    return out
+
+
 @dataclass(frozen=True, kw_only=True)
 class ModelSpec:
     """What a planner graph is: backbone, state spec, action set, timing, names, provenance."""
@@ -119,8 +157,32 @@ class ModelSpec:
     training: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
     reward: RewardConstants = DEFAULT_REWARD
+    #: The farthest goal seen in training (m); beyond it the planner steers to a carrot.
+    goal_range_m: float = ARENA_GOAL_DISTANCE_M
+    #: Trained ``v_pref`` interval (m/s); None = exactly ``v_pref``.
+    v_pref_range: tuple[float, float] | None = None
+    #: Trained robot ``radius`` interval (m); None = exactly ``radius``.
+    radius_range: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.goal_range_m) and self.goal_range_m > 0):
+            raise ValueError(
+                f"model spec: ranges 'goal_distance_m' expected a number > 0, "
+                f"got {self.goal_range_m}"
+            )
+        # None means "exactly the default": stored as that interval so equal specs compare equal
+        if self.v_pref_range is None:
+            object.__setattr__(self, "v_pref_range", (float(self.v_pref), float(self.v_pref)))
+        if self.radius_range is None:
+            object.__setattr__(self, "radius_range", (float(self.radius), float(self.radius)))
+        for name, rng in (("v_pref", self.v_pref_range), ("radius", self.radius_range)):
+            if rng is not None and not (
+                len(rng) == 2 and all(math.isfinite(x) and x >= 0 for x in rng) and rng[0] <= rng[1]
+            ):
+                raise ValueError(
+                    f"model spec: ranges {name!r} expected [low, high] with 0 <= low <= high, "
+                    f"got {list(rng)}"
+                )
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"model spec: field 'dt' expected a number > 0, got {self.dt}")
         if not (math.isfinite(self.gamma) and 0 < self.gamma <= 1):
@@ -137,6 +199,16 @@ class ModelSpec:
     @property
     def input_names(self) -> tuple[str, ...]:
         return graph_input_names(self.state)
+
+    @property
+    def v_pref_interval(self) -> tuple[float, float]:
+        """The trained ``v_pref`` interval (m/s)."""
+        return self.v_pref_range or (self.v_pref, self.v_pref)
+
+    @property
+    def radius_interval(self) -> tuple[float, float]:
+        """The trained robot ``radius`` interval (m)."""
+        return self.radius_range or (self.radius, self.radius)
 
     @property
     def output_names(self) -> tuple[str, ...]:
@@ -159,6 +231,11 @@ class ModelSpec:
             "training": self.training,
             "provenance": self.provenance,
             "reward": self.reward.to_dict(),
+            "ranges": {
+                "goal_distance_m": float(self.goal_range_m),
+                "v_pref": [float(x) for x in self.v_pref_interval],
+                "radius": [float(x) for x in self.radius_interval],
+            },
         }
 
     def to_json(self) -> str:
@@ -202,6 +279,7 @@ class ModelSpec:
                 reward = RewardConstants.from_dict(_require(d, "reward", dict))
             except ValueError as exc:
                 raise ValueError(f"model spec: {exc}") from None
+        ranges = _ranges(d.get("ranges") if version >= 2 else None)
         state = _require(d, "state", dict)
         state_name = _require(state, "name", str, "model spec 'state'")
         spec = StateSpec.from_dict(state)
@@ -235,6 +313,7 @@ class ModelSpec:
             training=d.get("training") or {},
             provenance=d.get("provenance") or {},
             reward=reward,
+            **ranges,
         )
         inputs = _require(d, "inputs", list)
         if tuple(inputs) != out.input_names:

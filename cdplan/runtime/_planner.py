@@ -8,12 +8,19 @@ preallocated arrays (robot-centred, float64 before the cast) and makes one ``ses
 call.
 The same input names work from onnxruntime's C/C++ API (docs/runtime.md).
 
+Outside the arena (docs/runtime.md): before packing, :meth:`Planner.step` checks ``v_pref``
+and ``radius`` against the model's trained ranges, answers ``reached`` (zero velocity, no graph
+run) within the goal tolerance, and replaces a goal beyond the trained goal distance by the
+moving carrot of :func:`cdplan.runtime.intermediate_goal`.
+
 A planner is not thread-safe: use one per thread (sessions are cheap to share via
 :meth:`Planner.from_session`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import os
 from collections.abc import Mapping, Sequence
 from importlib import resources
@@ -23,9 +30,10 @@ from typing import Any
 import numpy as np
 
 from ._command import Command
+from ._goal import goal_reached, intermediate_goal
 from ._history import HistoryBuffer
 from ._layout import OUTPUT_NAMES, pack_inputs
-from ._model_spec import METADATA_KEY, ModelSpec
+from ._model_spec import METADATA_KEY, RANGE_RTOL, ModelSpec
 from ._observation import Observation, as_observation
 
 #: Bundled model name -> file in ``cdplan/models``.
@@ -34,6 +42,19 @@ BUNDLED_MODELS: dict[str, str] = {"cd-lstm-rl": "cd-lstm-rl.onnx", "lstm-rl": "l
 DEFAULT_MODEL = "cd-lstm-rl"
 
 ObservationLike = Observation | Mapping[str, Any]
+#: Default carrot distance as a share of the trained goal distance (docs/runtime.md: measured on
+#: validation long routes and open-space goals, see docs/design-decisions.md).
+CARROT_FRACTION = 0.75
+
+
+def _stop_command(*, reached: bool) -> Command:
+    v = np.zeros(2)
+    v.flags.writeable = False
+    return Command(velocity=v, action=0, q=None, reached=reached)
+
+
+_STOP = _stop_command(reached=False)
+_REACHED = _stop_command(reached=True)
 
 
 def bundled_model_path(name: str) -> Path:
@@ -109,10 +130,40 @@ class Planner:
     decides for several robots at once (robot i = observation i, each with its own history).
     """
 
-    def __init__(self, *, session: Any, spec: ModelSpec, source: str = "<session>") -> None:
+    def __init__(
+        self,
+        *,
+        session: Any,
+        spec: ModelSpec,
+        source: str = "<session>",
+        goal_tolerance: float | None = None,
+        carrot_m: float | None = None,
+    ) -> None:
         self._session = session
         self.spec = spec
         self.source = source
+        if goal_tolerance is not None and not (
+            math.isfinite(goal_tolerance) and goal_tolerance >= 0
+        ):
+            raise ValueError(
+                f"goal_tolerance: expected None (the robot radius) or a finite value >= 0 m, "
+                f"got {goal_tolerance}"
+            )
+        #: Arrival distance (m); None = each observation's robot radius (the training rule).
+        self.goal_tolerance = goal_tolerance
+        if carrot_m is None:
+            carrot_m = CARROT_FRACTION * spec.goal_range_m
+        if not (math.isfinite(carrot_m) and 0 < carrot_m <= spec.goal_range_m):
+            raise ValueError(
+                f"carrot_m: expected a distance in (0, {spec.goal_range_m}] m (the model's "
+                f"trained goal distance), got {carrot_m}"
+            )
+        #: How far ahead (m) the moving carrot of a far goal sits.
+        self.carrot_m = float(carrot_m)
+        lo, hi = spec.v_pref_interval
+        self._v_pref_lim = (lo * (1 - RANGE_RTOL), hi * (1 + RANGE_RTOL))
+        lo, hi = spec.radius_interval
+        self._radius_lim = (lo * (1 - RANGE_RTOL), hi * (1 + RANGE_RTOL))
         self._history = self._new_history()
         self._batch_history: list[HistoryBuffer] = []
         self._feeds: dict[tuple[int, ...], dict[str, np.ndarray]] = {}
@@ -120,12 +171,22 @@ class Planner:
 
     # ----------------------------------------------------------------- construction
     @classmethod
-    def load(cls, model: str | os.PathLike[str] | None = None, *, threads: int = 1) -> Planner:
+    def load(
+        cls,
+        model: str | os.PathLike[str] | None = None,
+        *,
+        threads: int = 1,
+        goal_tolerance: float | None = None,
+        carrot_m: float | None = None,
+    ) -> Planner:
         """Load a planner: ``None`` = the bundled causal planner (:data:`DEFAULT_MODEL`), a
         bundled name (``"cd-lstm-rl"`` causal, ``"lstm-rl"`` non-causal) or a path to a .onnx.
 
         ``threads``: onnxruntime intra-op threads (default 1: a planner tick is small and one
         thread has the lowest latency; inter-op threads are always 1, execution sequential).
+        ``goal_tolerance``: arrival distance in m (default: the robot radius, the training
+        success rule). ``carrot_m``: distance of the far-goal carrot (default
+        :data:`CARROT_FRACTION` of the model's trained goal distance).
         Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for a file that is
         not a cdplan planner graph this version understands (the message says why).
         """
@@ -143,16 +204,29 @@ class Planner:
         except Exception as exc:  # onnxruntime raises its own types for corrupt / non-ONNX files
             raise ValueError(f"model {str(path)!r}: not a loadable ONNX file ({exc})") from None
         spec = _model_spec_from_session(session, repr(str(path)))
-        return cls(session=session, spec=spec, source=str(path))
+        return cls(
+            session=session,
+            spec=spec,
+            source=str(path),
+            goal_tolerance=goal_tolerance,
+            carrot_m=carrot_m,
+        )
 
     @classmethod
-    def from_session(cls, session: Any) -> Planner:
+    def from_session(
+        cls, session: Any, *, goal_tolerance: float | None = None, carrot_m: float | None = None
+    ) -> Planner:
         """Wrap an existing ``onnxruntime.InferenceSession`` (your providers and options)."""
         if not hasattr(session, "get_modelmeta") or not hasattr(session, "run"):
             raise ValueError(
                 f"session: expected an onnxruntime.InferenceSession, got {type(session).__name__}"
             )
-        return cls(session=session, spec=_model_spec_from_session(session, "<session>"))
+        return cls(
+            session=session,
+            spec=_model_spec_from_session(session, "<session>"),
+            goal_tolerance=goal_tolerance,
+            carrot_m=carrot_m,
+        )
 
     @property
     def session(self) -> Any:
@@ -202,6 +276,10 @@ class Planner:
     def _command(
         q: np.ndarray, action: np.ndarray, vel: np.ndarray, i: int, with_q: bool
     ) -> Command:
+        if not np.isfinite(q[i]).all():
+            # inputs past float32's range (e.g. an obstacle 1e39 m away) poison q: stop
+            # rather than act on an arbitrary argmax, so no input yields a non-finite command
+            return _STOP
         v = vel[i].astype(np.float64)
         v.flags.writeable = False
         qi = None
@@ -210,6 +288,32 @@ class Planner:
             qi.flags.writeable = False
         return Command(velocity=v, action=int(action[i]), q=qi)
 
+    def _prepare(self, o: Observation, field: str) -> tuple[Observation, bool]:
+        """Range checks, arrival and the far-goal carrot: ``(what the graph sees, reached)``."""
+        lo, hi = self._v_pref_lim
+        if not lo <= o.v_pref <= hi:
+            a, b = self.spec.v_pref_interval
+            raise ValueError(
+                f"{field}v_pref: this model was trained for v_pref in [{a}, {b}] m/s, got "
+                f"{o.v_pref} (docs/runtime.md, 'Outside the arena')"
+            )
+        lo, hi = self._radius_lim
+        if not lo <= o.radius <= hi:
+            a, b = self.spec.radius_interval
+            raise ValueError(
+                f"{field}radius: this model was trained for a robot radius in [{a}, {b}] m, "
+                f"got {o.radius} (docs/runtime.md, 'Outside the arena')"
+            )
+        tol = o.radius if self.goal_tolerance is None else self.goal_tolerance
+        if goal_reached(o.robot_pos, o.goal, tol):
+            return o, True
+        goal = intermediate_goal(
+            o.robot_pos, o.goal, range_m=self.spec.goal_range_m, carrot_m=self.carrot_m
+        )
+        if goal is not o.goal:
+            o = dataclasses.replace(o, goal=goal)
+        return o, False
+
     # ----------------------------------------------------------------- decisions
     def step(self, obs: ObservationLike, *, return_q: bool = False) -> Command:
         """Decide this tick's command for one robot and record it in the history.
@@ -217,11 +321,14 @@ class Planner:
         ``obs``: an :class:`~cdplan.runtime.Observation` or the mapping layout (validated;
         ``ValueError`` naming the bad field). ``return_q``: include the 81 action values.
         """
-        o = as_observation(obs)
+        o, reached = self._prepare(as_observation(obs), "")
         h = self._history
         h.begin(o)
-        q, action, vel = self._run(self._pack((o,), (h,)))
-        cmd = self._command(q, action, vel, 0, return_q)
+        if reached:
+            cmd = _REACHED
+        else:
+            q, action, vel = self._run(self._pack((o,), (h,)))
+            cmd = self._command(q, action, vel, 0, return_q)
         h.push(o, cmd.velocity)
         return cmd
 
@@ -245,12 +352,15 @@ class Planner:
             raise ValueError(
                 "observations: expected at least one observation, got an empty sequence"
             )
-        obs = []
+        obs, reached = [], []
         for i, x in enumerate(observations):
             try:
-                obs.append(as_observation(x))
+                o = as_observation(x)
             except ValueError as exc:
                 raise ValueError(f"observations[{i}]: {exc}") from None
+            o, done = self._prepare(o, f"observations[{i}]: ")
+            obs.append(o)
+            reached.append(done)
         if not self._batch_history:
             self._batch_history = [self._new_history() for _ in obs]
         elif len(self._batch_history) != len(obs):
@@ -262,7 +372,10 @@ class Planner:
         for h, o in zip(hist, obs, strict=True):
             h.begin(o)
         q, action, vel = self._run(self._pack(obs, hist))
-        cmds = [self._command(q, action, vel, i, return_q) for i in range(len(obs))]
+        cmds = [
+            _REACHED if reached[i] else self._command(q, action, vel, i, return_q)
+            for i in range(len(obs))
+        ]
         for h, o, c in zip(hist, obs, cmds, strict=True):
             h.push(o, c.velocity)
         return cmds

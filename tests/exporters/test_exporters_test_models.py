@@ -25,6 +25,7 @@ TEST_MODELS = {
     "v6": ("v6", None),
     "fixed8": ("causal", 8),
 }
+TEST_RANGES = {"v_pref_range": [0.0, 2.0], "radius_range": [0.0, 1.0]}
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 
 
@@ -39,7 +40,9 @@ def export_test_models(out: Path) -> None:
     for stem, (state, fixed) in TEST_MODELS.items():
         torch.manual_seed(0)
         module = DecisionModule(backbone="lstm-rl", state=state)
-        export_onnx(module, out / f"{stem}.onnx", fixed_obstacles=fixed)
+        # untrained graphs that test the runtime's mechanics over many robots: they declare
+        # wide v_pref / radius ranges so that the range checks let those observations through
+        export_onnx(module, out / f"{stem}.onnx", fixed_obstacles=fixed, metadata=TEST_RANGES)
 
 
 @pytest.fixture(scope="module")

@@ -8,6 +8,8 @@ the same scene at the origin. Bundled models need only the base install; the his
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import onnxruntime as ort
 import pytest
@@ -65,8 +67,15 @@ def test_far_scene_decides_as_at_the_origin(name, offset, make_obs, model_dir_fa
     planner = _planner(name, model_dir_factory)
     far = Planner.from_session(planner.session)
     off = np.asarray(offset)
+    lo, hi = planner.spec.v_pref_interval
+    rlo, rhi = planner.spec.radius_interval
+
+    def trained(o: Observation) -> Observation:  # the bundled models know v_pref 1, radius 0.3
+        v, r = min(max(o.v_pref, lo), hi), min(max(o.radius, rlo), rhi)
+        return dataclasses.replace(o, v_pref=v, radius=r)
+
     for seed in range(3):
-        episodes = _episodes(make_obs, seed)
+        episodes = [[trained(o) for o in robot] for robot in _episodes(make_obs, seed)]
         for robot in episodes:  # step: one robot, history across the episode's ticks
             planner.reset()
             far.reset()
@@ -97,7 +106,7 @@ def test_world_frame_float32_would_not(make_obs):
     rng = np.random.default_rng(0)
     worst = 0.0
     for _ in range(5):
-        o = make_obs(rng, 6)
+        o = dataclasses.replace(make_obs(rng, 6), v_pref=1.0, radius=0.3)  # the trained robot
         far = shifted(o, off)
         world = {
             "robot": far.robot_vector()[None].astype(np.float32),

@@ -50,6 +50,10 @@ def test_never_nan_and_always_a_model_action(planners, obs, state):
     planner.reset()
     for o in obs:
         cmd = planner.step(o, return_q=True)
+        assert np.all(np.isfinite(cmd.velocity))
+        if cmd.reached:  # within the robot radius of the goal: stop, no graph run
+            assert cmd.action == 0 and cmd.q is None and not cmd.velocity.any()
+            continue
         assert np.all(np.isfinite(cmd.q))
         assert 0 <= cmd.action < 81
         np.testing.assert_allclose(cmd.velocity, action_set(o.v_pref)[cmd.action], atol=1e-5)
@@ -67,8 +71,31 @@ def test_step_batch_equals_looped_step(model_dir, planners, obs, state):
     for cmd, o in zip(batch.step_batch(obs, return_q=True), obs, strict=True):
         single.reset()
         ref = single.step(o, return_q=True)
+        if ref.reached:
+            assert cmd.reached and cmd.q is None and not cmd.velocity.any()
+            continue
         scale = max(1.0, float(np.abs(ref.q).max()))
         np.testing.assert_allclose(cmd.q, ref.q, atol=1e-5 * scale)
         top2 = np.sort(ref.q)[-2:]
         if top2[1] - top2[0] >= 1e-5 * scale:
             assert cmd.action == ref.action
+
+
+huge = st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False)
+
+
+@SETTINGS
+@given(
+    pos=st.tuples(huge, huge),
+    goal=st.tuples(huge, huge),
+    obstacle=st.tuples(huge, huge, huge, huge, st.floats(0.0, 1e300)),
+    state=st.sampled_from(["causal", "v5", "v6"]),
+)
+def test_no_finite_input_gives_a_non_finite_command(planners, pos, goal, obstacle, state):
+    planner = planners[state]
+    planner.reset()
+    o = Observation.create(
+        robot_pos=pos, robot_vel=[0.0, 0.0], goal=goal, v_pref=1.0, obstacles=[obstacle]
+    )
+    cmd = planner.step(o)
+    assert np.all(np.isfinite(cmd.velocity)) and 0 <= cmd.action < 81

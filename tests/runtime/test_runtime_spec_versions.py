@@ -6,6 +6,7 @@ file and the same file relabelled as version 1 give identical commands.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -61,6 +62,7 @@ def test_format_1_and_2_labels_of_one_graph_give_identical_commands(model_dir, m
     d = json.loads(entry.value)
     assert d["format_version"] == 2
     d.pop("reward")
+    d.pop("ranges")  # version 1: v_pref and radius exactly the defaults
     d["format_version"] = 1
     entry.value = json.dumps(d)
     onnx.save(model, str(tmp_path / "v1.onnx"))
@@ -68,7 +70,7 @@ def test_format_1_and_2_labels_of_one_graph_give_identical_commands(model_dir, m
     assert old.spec.reward == new.spec.reward == DEFAULT_REWARD
     rng = np.random.default_rng(0)
     for n in (0, 1, 4, 9):  # v5 has an action-lag history: several ticks
-        o = make_obs(rng, n)
+        o = dataclasses.replace(make_obs(rng, n), v_pref=1.0, radius=0.3)
         a, b = new.step(o, return_q=True), old.step(o, return_q=True)
         assert a.action == b.action
         np.testing.assert_array_equal(a.q, b.q)
