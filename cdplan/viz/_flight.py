@@ -1,7 +1,7 @@
 """Live view of a MAVLink flight: an ``on_tick`` hook for the MAVLink bridge.
 
 ``cdplan mavlink --view`` passes :meth:`FlightView.on_tick` to the bridge. Every tick it logs
-the bridge's :class:`~cdplan.bridges.mavlink._bridge.TickState` (planner frame: x = East,
+the bridge's :class:`~cdplan.bridges.mavlink.TickState` (planner frame: x = East,
 y = North, metres) as a :class:`~cdplan.viz.Frame` and draws it: the vehicle and the obstacle
 vehicles at their altitude (metres above the EKF origin), trails, velocity arrows, the goal,
 plus a status panel (phase, time, altitude, minimum separation). The hook never raises into the

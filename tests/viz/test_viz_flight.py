@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cdplan.bridges.mavlink._bridge import TickState
+from cdplan.bridges.mavlink import TickState
 from cdplan.cli import main
 from cdplan.viz._flight import FlightView
 from cdplan.viz._recording import free_port

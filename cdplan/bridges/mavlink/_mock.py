@@ -27,22 +27,26 @@ import json
 import math
 import threading
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 
 from . import _protocol as P
+from ._config import MockConfig
 from ._connection import open_link, parse_connection, setup_signing
-from ._faults import FaultConfig, FaultyLink
-from ._frames import course_from_vel_ned, global_from_ned
+from ._faults import FaultyLink
+from ._frames import (
+    PlannerFrame,
+    course_from_vel_ned,
+    global_from_ned,
+    ned_from_world,
+    world_from_ned,
+)
 from ._mock_vehicle import MockVehicle
 from ._pymavlink import load_mavlink
 from ._report import atomic_write_text
 
-DEFAULT_MOCK_CONNECTIONS = {"px4": "udpout:127.0.0.1:14540", "ardupilot": "udpout:127.0.0.1:14550"}
-TRAFFIC_KINDS = ("local", "global", "adsb")
-CROWD_START = ("airborne", "immediately")
 #: PX4 SITL's default home (Zurich), as in Gazebo worlds.
 HOME_LAT_DEG, HOME_LON_DEG, HOME_AMSL_M = 47.397742, 8.545594, 488.0
 ADSB_ICAO_BASE = 0xC0DE00
@@ -56,96 +60,6 @@ _STREAMS = {
     245: "extended_sys_state",
     30: "attitude",
 }
-
-
-@dataclass(frozen=True, kw_only=True)
-class MockConfig:
-    """Mock autopilot settings. Distances in metres, rates in Hz, times in seconds."""
-
-    flavor: str = "px4"
-    connection: str | None = None  # None: udpout to the flavor's default port
-    obstacles: int = 5
-    seed: int = 0
-    scenario: str = "circle-crossing"
-    crossing_radius_m: float = 4.0
-    obstacle_radius_m: float = 0.3
-    obstacle_v_pref: float = 1.0
-    obstacle_altitude_m: float = 2.0
-    obstacle_sysid_base: int = 2
-    traffic: str = "local"
-    vehicle_visible: bool = False
-    vehicle_radius_m: float = 0.3
-    crowd_start: str = "airborne"
-    crowd_start_altitude_m: float | None = None  # None: 80 % of obstacle_altitude_m
-    crowd_dt_s: float = 0.25
-    physics_hz: float = 50.0
-    heartbeat_hz: float = 1.0
-    position_hz: float = 10.0
-    global_position_hz: float = 2.0
-    obstacle_hz: float = 10.0
-    response_time_s: float = 0.2
-    faults: FaultConfig = field(default_factory=FaultConfig)
-    rogue_sysid: int | None = None
-    signing_key: bytes | None = None
-    duration_s: float | None = None
-    record: str | None = None
-    allow_remote: bool = False
-
-    def __post_init__(self) -> None:
-        if self.flavor not in P.FLAVORS:
-            raise ValueError(f"flavor: expected px4 or ardupilot, got {self.flavor!r}")
-        if not (isinstance(self.obstacles, int) and 0 <= self.obstacles <= 50):
-            raise ValueError(f"obstacles: expected an integer 0..50, got {self.obstacles!r}")
-        if self.traffic not in TRAFFIC_KINDS:
-            raise ValueError(
-                f"traffic: expected one of {list(TRAFFIC_KINDS)}, got {self.traffic!r}"
-            )
-        if self.crowd_start not in CROWD_START:
-            raise ValueError(
-                f"crowd_start: expected one of {list(CROWD_START)}, got {self.crowd_start!r}"
-            )
-        for name in (
-            "crossing_radius_m",
-            "obstacle_v_pref",
-            "crowd_dt_s",
-            "physics_hz",
-            "heartbeat_hz",
-            "position_hz",
-            "global_position_hz",
-            "obstacle_hz",
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: expected a finite value > 0, got {v!r}")
-        for name in (
-            "obstacle_radius_m",
-            "obstacle_altitude_m",
-            "vehicle_radius_m",
-            "response_time_s",
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name}: expected a finite value >= 0, got {v!r}")
-        last = self.obstacle_sysid_base + self.obstacles - 1
-        if not (2 <= self.obstacle_sysid_base and last <= 254):
-            raise ValueError(
-                f"obstacle_sysid_base: obstacles need ids {self.obstacle_sysid_base}..{last}, "
-                "expected within 2..254"
-            )
-        if self.rogue_sysid is not None and (
-            not 2 <= self.rogue_sysid <= 254 or self.obstacle_sysid_base <= self.rogue_sysid <= last
-        ):
-            raise ValueError(
-                f"rogue_sysid: expected 2..254 outside the obstacle ids "
-                f"{self.obstacle_sysid_base}..{last}, got {self.rogue_sysid}"
-            )
-        if self.signing_key is not None and len(self.signing_key) != 32:
-            raise ValueError(f"signing_key: expected 32 bytes, got {len(self.signing_key)}")
-        parse_connection(self.resolved_connection, allow_remote=self.allow_remote)
-
-    @property
-    def resolved_connection(self) -> str:
-        return self.connection or DEFAULT_MOCK_CONNECTIONS[self.flavor]
 
 
 class _Schedule:
@@ -180,6 +94,10 @@ class MockAutopilot:
         self._crowd: Any = None
         self._crowd_t = 0.0
         self._crowd_next = 0.0
+        # the scenario's robot start (0, -R) sits on the vehicle's home (the NED origin)
+        self._scenario = PlannerFrame(
+            start_ned=(0.0, 0.0), start_world=(0.0, -config.crossing_radius_m)
+        )
 
     # ------------------------------------------------------------------ helpers
     def now(self) -> float:
@@ -213,27 +131,20 @@ class MockAutopilot:
 
     def _vehicle_scenario(self) -> tuple[np.ndarray, np.ndarray]:
         """Our vehicle in the scenario frame (x = E, y = N, robot start at (0, -R))."""
-        p, v = self.vehicle.pos_ned, self.vehicle.vel_ned
-        r = self.config.crossing_radius_m
-        return np.array([p[1], p[0] - r]), np.array([v[1], v[0]])
+        v = self.vehicle
+        return self._scenario.pos_world(v.pos_ned), world_from_ned(v.vel_ned)
 
     def obstacle_states_ned(self) -> tuple[np.ndarray, np.ndarray]:
         """Obstacle positions / velocities in local NED, (n, 3) each, extrapolated to now."""
         cfg = self.config
         n = self._crowd.n
-        pos = np.zeros((n, 3))
-        vel = np.zeros((n, 3))
         if n == 0:
-            return pos, vel
+            return np.zeros((0, 3)), np.zeros((0, 3))
         ahead = 0.0 if self.scenario_start_s is None else max(0.0, self.now() - self._crowd_t)
         ahead = min(ahead, cfg.crowd_dt_s)
         xy = self._crowd.positions + self._crowd.velocities * ahead
-        pos[:, 0] = xy[:, 1] + cfg.crossing_radius_m
-        pos[:, 1] = xy[:, 0]
-        pos[:, 2] = -cfg.obstacle_altitude_m
-        vel[:, 0] = self._crowd.velocities[:, 1]
-        vel[:, 1] = self._crowd.velocities[:, 0]
-        return pos, vel
+        pos = self._scenario.pos_ned(xy, down=-cfg.obstacle_altitude_m)
+        return pos, ned_from_world(self._crowd.velocities)
 
     # ------------------------------------------------------------------ run
     def run(self) -> dict[str, Any]:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._frames import ned_from_global, vel_ned_from_course
+from ._frames import PlannerFrame, ned_from_global, vel_ned_from_course, world_from_ned
 
 
 @dataclass(slots=True)
@@ -130,3 +130,13 @@ class ObstacleTracker:
         if self.vertical_band_m is not None and own_down_m is not None:
             out = [t for t in out if abs(t.pos_ned[2] - own_down_m) <= self.vertical_band_m]
         return sorted(out, key=lambda t: t.key)
+
+
+def tracks_world(tracks: list[Track], frame: PlannerFrame) -> np.ndarray:
+    """Tracks in the planner frame, (n, 5): px, py, vx, vy, radius (m, m/s)."""
+    out = np.zeros((len(tracks), 5))
+    for i, t in enumerate(tracks):
+        out[i, :2] = frame.pos_world(t.pos_ned)
+        out[i, 2:4] = world_from_ned(t.vel_ned[:2])
+        out[i, 4] = t.radius
+    return out

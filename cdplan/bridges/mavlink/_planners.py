@@ -50,7 +50,8 @@ def load_planner(spec: str, *, dt: float = 0.25) -> tuple[PlannerLike, str]:
     (``cd-lstm-rl``, ``lstm-rl``), a path to an ``.onnx`` file, ``straight`` or ``orca``.
 
     Returns ``(planner, label)``; ``ValueError`` with the reason when it cannot be loaded.
-    ``dt`` is the tick (s) the ORCA baseline plans with.
+    ``dt`` is the bridge's tick (s): the ORCA baseline plans with it, a model must have been
+    trained at it (:func:`check_planner_dt`).
     """
     if not isinstance(spec, str) or not spec:
         raise ValueError(
@@ -68,6 +69,48 @@ def load_planner(spec: str, *, dt: float = 0.25) -> tuple[PlannerLike, str]:
         planner = Planner.load(model)
     except FileNotFoundError as exc:
         raise ValueError(f"planner: {exc}") from None
+    check_planner_dt(planner, dt)
     if model is None:
         return planner, "bundled"
     return planner, Path(spec).name if spec.endswith(".onnx") else spec
+
+
+def check_planner_dt(planner: PlannerLike, dt: float) -> None:
+    """``ValueError`` unless a model planner's ``spec.dt`` equals the tick ``dt`` (s).
+
+    A model's velocities and its history are learned at its own tick, so flying it at another
+    one is a different, untested controller. Planners without a ``spec`` (the baselines orca and
+    straight) plan at any tick.
+    """
+    model_dt = getattr(getattr(planner, "spec", None), "dt", None)
+    if model_dt is not None and abs(float(model_dt) - float(dt)) > 1e-9:
+        raise ValueError(
+            f"dt (--dt): expected the model's dt {float(model_dt):g} s (planner.spec.dt, the "
+            f"tick it was trained at), got {float(dt):g} s; only the baselines orca and straight "
+            "plan at another tick"
+        )
+
+
+def plan_velocity(
+    planner: PlannerLike,
+    *,
+    pos_world: np.ndarray,
+    vel_world: np.ndarray,
+    goal_world: np.ndarray,
+    v_pref: float,
+    radius: float,
+    obstacles_world: np.ndarray,
+) -> np.ndarray:
+    """One planner call: the (2,) world-frame velocity (m/s). Raises whatever the planner raises,
+    ``ValueError`` when its velocity is not a 2-vector."""
+    from cdplan.runtime import Observation
+
+    obs = Observation.create(
+        robot_pos=pos_world,
+        robot_vel=vel_world,
+        goal=goal_world,
+        v_pref=v_pref,
+        radius=radius,
+        obstacles=obstacles_world,
+    )
+    return np.asarray(planner.step(obs).velocity, dtype=np.float64).reshape(2)

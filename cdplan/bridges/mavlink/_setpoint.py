@@ -58,3 +58,12 @@ def altitude_hold_vz(
     """Down velocity (m/s) that steers ``down`` toward ``-altitude`` (proportional, clamped)."""
     vz = gain * (-altitude_m - down_m)
     return float(np.clip(vz, -max_vertical_speed, max_vertical_speed))
+
+
+def exceeds_limit(vel_ned: Sequence[float] | np.ndarray, *, max_speed: float) -> bool:
+    """Non-finite, or horizontally faster than ``max_speed`` (m/s): what the report counts as a
+    clamped setpoint (trimming the altitude hold to fit the 3D limit is routine, not counted)."""
+    v = np.asarray(vel_ned, dtype=np.float64)
+    if not np.all(np.isfinite(v)):
+        return True
+    return bool(math.hypot(v[0], v[1]) > max_speed * (1 + 1e-6))
