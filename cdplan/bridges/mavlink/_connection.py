@@ -86,16 +86,35 @@ def _is_loopback(host: str) -> bool:
 
 
 def open_link(endpoint: Endpoint, *, source_system: int, source_component: int) -> Any:
-    """Open a pymavlink ``mavfile`` for the endpoint (non-blocking reads)."""
+    """Open a pymavlink ``mavfile`` for the endpoint (non-blocking reads).
+
+    A serial device that cannot be opened (missing, busy, no permission), or serial support
+    missing (pyserial, part of the ``mavlink`` extra), is a ``ValueError`` naming the device.
+    """
     mavutil = load_mavutil()
     kwargs: dict[str, Any] = {
         "source_system": source_system,
         "source_component": source_component,
         "autoreconnect": True,
     }
-    if endpoint.scheme == "serial" and endpoint.baud:
+    if endpoint.scheme != "serial":
+        return mavutil.mavlink_connection(endpoint.text, **kwargs)
+    try:
+        import serial  # noqa: F401  (pymavlink imports it only inside the connection)
+    except ImportError:
+        raise ValueError(
+            f"connection: the serial device {endpoint.text!r} needs pyserial, which is not "
+            "installed: pip install 'cdplan[mavlink]' (or pip install pyserial)"
+        ) from None
+    if endpoint.baud:
         kwargs["baud"] = endpoint.baud
-    return mavutil.mavlink_connection(endpoint.text, **kwargs)
+    try:
+        return mavutil.mavlink_connection(endpoint.text, **kwargs)
+    except OSError as exc:  # serial.SerialException is an OSError
+        raise ValueError(
+            f"connection: cannot open the serial device {endpoint.text!r}: {exc} (is it plugged "
+            "in, the right name (/dev/ttyACM0, /dev/ttyUSB0, COM3) and readable by this user?)"
+        ) from None
 
 
 def bound_port(link: Any) -> int | None:

@@ -1,8 +1,12 @@
+import re
+import sys
+
 import pytest
 
 from cdplan.bridges.mavlink._connection import (
     key_from_passphrase,
     load_signing_key,
+    open_link,
     parse_connection,
 )
 
@@ -72,3 +76,49 @@ def test_bad_keys(tmp_path):
     f.write_text("abcd")
     with pytest.raises(ValueError, match="signing key file"):
         load_signing_key(str(f))
+
+
+@pytest.mark.parametrize(
+    "text,device,baud",
+    [
+        ("/dev/ttyACM0", "/dev/ttyACM0", None),
+        ("/dev/ttyUSB0,57600", "/dev/ttyUSB0", 57600),
+        ("COM3", "COM3", None),
+        ("COM3,115200", "COM3", 115200),
+    ],
+)
+def test_documented_serial_strings(text, device, baud):
+    ep = parse_connection(text)
+    assert (ep.scheme, ep.text, ep.baud) == ("serial", device, baud)
+
+
+MISSING = "/dev/ttyCDPLAN_NO_SUCH_DEVICE"
+
+
+def test_serial_device_that_does_not_exist_is_a_clear_error():
+    pytest.importorskip("serial", reason="pyserial (the [mavlink] extra) not installed here")
+    with pytest.raises(
+        ValueError, match=re.escape(f"connection: cannot open the serial device '{MISSING}': ")
+    ):
+        open_link(parse_connection(MISSING + ",57600"), source_system=255, source_component=191)
+
+
+def test_serial_without_pyserial_is_a_clear_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "serial", None)  # as if pyserial were not installed
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            f"connection: the serial device '{MISSING}' needs pyserial, which is not installed: "
+            "pip install 'cdplan[mavlink]' (or pip install pyserial)"
+        ),
+    ):
+        open_link(parse_connection(MISSING), source_system=255, source_component=191)
+
+
+def test_cli_serial_error_is_one_line_and_exit_2(capsys):
+    from cdplan.cli import main
+
+    code = main(["mavlink", "--connection", MISSING, "--goal", "0,4", "--planner", "straight"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert err.startswith("cdplan mavlink: error: connection: ") and MISSING in err
