@@ -121,7 +121,9 @@ class MavlinkBridge:
             self.io.event(reason)
         except OSError as exc:  # serial unplugged, socket closed under us...
             outcome, reason = "aborted", f"link error: {exc}; tried to hover, then stopped"
-            self._stop(reason, frame)
+            self.io.event(reason)
+            if self._commanding:
+                self.io.blind_hover(self.config.hover_s)
         return self._report(outcome, reason, frame)
 
     def close(self) -> None:
@@ -194,8 +196,19 @@ class MavlinkBridge:
         self.io.event(f"takeoff to {cfg.altitude_m:.1f} m accepted")
         self._climb(frame, takeoff_command=True)
 
-    def _position_stale(self, now: float) -> bool:
-        return now - self.state.stamp > self.config.position_timeout_s
+    def _stale_hover(self, now: float, phase: str, *, send: bool = True) -> bool:
+        """Own position too old: count it, hover (unless ``send`` is off), return True."""
+        age = now - self.state.stamp
+        if age <= self.config.position_timeout_s:
+            return False
+        log = self.flight
+        log.stale_ticks += 1
+        log.hover_ticks += 1
+        if log.stale_ticks == 1 or log.stale_ticks % 20 == 0:
+            self.io.event(f"own position stale ({age:.2f} s) during the {phase}: hover")
+        if send:
+            self.io.send_velocity(HOVER)
+        return True
 
     def _climb(self, frame: PlannerFrame, *, takeoff_command: bool) -> None:
         cfg, s = self.config, self.state
@@ -203,11 +216,9 @@ class MavlinkBridge:
 
         def tick() -> None:
             self._check_mode()
-            if self._position_stale(self.io.clock()):
-                self.flight.stale_ticks += 1
-                self.flight.hover_ticks += 1
-                if not takeoff_command:
-                    self.io.send_velocity(HOVER)  # climbing blind: hover instead
+            # climbing blind: hover instead (a takeoff command climbs on its own)
+            if self._stale_hover(self.io.clock(), "climb", send=not takeoff_command):
+                pass
             elif not takeoff_command:  # climb with velocity setpoints
                 vz = altitude_hold_vz(
                     float(s.pos_ned[2]),
@@ -258,12 +269,8 @@ class MavlinkBridge:
                 return
             obstacles_w = self._obstacles_world(frame, now)
             vel_w = np.zeros(2)
-            if self._position_stale(now):
-                log.stale_ticks += 1
-                log.hover_ticks += 1
-                if log.stale_ticks == 1 or log.stale_ticks % 20 == 0:
-                    self.io.event(f"own position stale ({now - s.stamp:.2f} s): hover")
-                self.io.send_velocity(HOVER)
+            if self._stale_hover(now, "flight"):
+                pass
             elif (v := self._decide(pos_w, goal, obstacles_w)) is None:
                 self.io.send_velocity(HOVER)
             else:

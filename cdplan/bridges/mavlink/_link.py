@@ -96,6 +96,20 @@ class VehicleLink:
             n = self.router.rejected_signatures
             self.event(f"rejected {n} messages with a bad or no signature")
 
+    def blind_hover(self, seconds: float) -> None:
+        """After a link error: zero-velocity setpoints every ``dt`` for ``seconds`` without
+        reading (the read side may be what failed); stops at the first send that fails."""
+        dt, start = self.config.dt, self.clock()
+        try:
+            for k in range(int(seconds / dt + 1e-9) + 1):  # at start + k dt, no drift
+                while (now := self.clock()) < start + k * dt:
+                    self.transport.wait(start + k * dt - now)
+                self.send_velocity(np.zeros(3))
+        except OSError as exc:
+            self.event(f"hover after the link error failed: {exc}")
+            return
+        self.event(f"hovered {seconds:.1f} s after the link error; stopped")
+
     def event(self, text: str) -> None:
         stamped = f"t={self.clock() - self.t0:.2f}s {text}"
         self.flight.events.append(stamped)

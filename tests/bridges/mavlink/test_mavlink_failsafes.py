@@ -1,8 +1,10 @@
-"""Each fail-safe triggered by the mock's fault injection (mock in a thread, real UDP)."""
+"""Loopback flights against the mock in a thread over real UDP: id filtering, loss, latency,
+traffic kinds, signing, time limit. The timing-sensitive fail-safes (stale position, heartbeat
+loss, planner errors, pilot takeover, link errors) run on a fake clock instead:
+test_mavlink_bridge_sim.py."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from cdplan.bridges.mavlink import FaultConfig, Window
@@ -14,69 +16,14 @@ pytestmark = pytest.mark.slow
 KEY = bytes(range(32))
 
 
-class FlakyPlanner:
-    """Straight to the goal, but misbehaves on chosen calls: raise / NaN / far too fast."""
-
-    def __init__(self, raise_on=(), nan_on=(), fast_on=()):
-        self.inner, _ = load_planner("straight")
-        self.raise_on, self.nan_on, self.fast_on = set(raise_on), set(nan_on), set(fast_on)
-        self.calls = 0
-
-    def reset(self):
-        self.inner.reset()
-
-    def step(self, obs):
-        self.calls += 1
-        if self.calls in self.raise_on:
-            raise RuntimeError(f"planner failure at call {self.calls}")
-        cmd = self.inner.step(obs)
-        if self.calls in self.nan_on:
-            cmd.velocity[:] = np.nan
-        if self.calls in self.fast_on:
-            cmd.velocity[:] = [50.0, -80.0]
-        return cmd
-
-
-def test_stale_own_position_hovers_then_flight_goes_on(flight):
-    f = flight(mock_kw={"faults": FaultConfig(position_dropout=Window(0.5, 1.2))})
-    r = f.report
-    assert r.outcome == "reached", r.to_text()
-    assert r.stale_position_ticks >= 2 and r.hover_ticks >= r.stale_position_ticks
-    assert any("own position stale" in e for e in r.events)
-    sp = f.setpoints()
-    t0 = f.mock.scenario_start_s
-    window = sp[(sp[:, 0] > t0 + 1.15) & (sp[:, 0] < t0 + 1.7)]
-    assert len(window) >= 1 and np.all(window[:, 2:5] == 0.0)  # hover = zero velocity
-
-
-def test_planner_exception_nan_and_over_limit_commands(flight):
-    # calls 3-5 raise (-> hover); 2 and 7 return NaN, 8-10 return 94 m/s (-> clamped)
-    planner = FlakyPlanner(raise_on={3, 4, 5}, nan_on={2, 7}, fast_on={8, 9, 10})
-    f = flight(planner=planner, bridge_kw={"max_speed": 1.0, "max_vertical_speed": 0.5})
-    r = f.report
-    assert r.outcome == "reached", r.to_text()
-    assert r.planner_errors == 3 and r.hover_ticks == 3
-    assert any("planner raised RuntimeError: planner failure at call 3" in e for e in r.events)
-    sp = f.setpoints()
-    assert len(sp) > 10 and np.all(np.isfinite(sp[:, 2:5]))
-    speed = np.linalg.norm(sp[:, 2:5], axis=1)
-    assert speed.max() <= 1.0 + 1e-6  # float32 on the wire
-    assert np.all(np.abs(sp[:, 4]) <= 0.5 + 1e-6)
-    assert r.clamped_setpoints == 5  # two NaN, three too fast
-
-
-def test_heartbeat_loss_stops_commanding_and_aborts(flight):
+def test_mock_heartbeat_dropout_aborts_the_bridge(flight):
+    # the mock's fault injection end to end; the timing is checked on the fake clock
     f = flight(
         mock_kw={"faults": FaultConfig(heartbeat_dropout=Window(0.3))},
-        bridge_kw={"goal_world": (0.0, 3.0)},
+        bridge_kw={"goal_world": (0.0, 3.0), "heartbeat_timeout_s": 1.5},
         linger_s=1.5,
     )
-    r = f.report
-    assert r.outcome == "aborted" and r.exit_code == 3
-    assert "vehicle heartbeat lost" in r.reason and "stopped commanding" in r.reason
-    last_setpoint = f.setpoints()[-1, 0]
-    # last heartbeat at t0 + 0.3 at the latest, timeout 1.5 s, one tick of slack
-    assert last_setpoint <= f.mock.scenario_start_s + 0.3 + 1.5 + 0.5
+    assert f.report.outcome == "aborted" and "vehicle heartbeat lost" in f.report.reason
     # without setpoints PX4 falls back to hold after COM_OF_LOSS_T
     assert any("offboard lost" in e for e in f.vehicle_events())
 
