@@ -163,7 +163,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--dt",
         type=float,
         default=0.25,
-        help="planner tick (s): 0.25 like training (default), down to 0.02 (50 Hz)",
+        help="planner tick (s), 0.02 (50 Hz) .. 1; must be the model's dt (0.25, default); "
+        "the baselines orca / straight take any",
     )
     g.add_argument(
         "--v-pref",
@@ -271,7 +272,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="CSV",
         help="write the trajectory log (own vehicle and obstacles per tick) here",
     )
-    g.add_argument("--quiet", action="store_true", help="no progress lines, only the report")
+    g.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress lines (about one a second, on stderr), only the report",
+    )
     g.add_argument(
         "--view",
         action="store_true",
@@ -286,8 +291,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
     from typing import Any
-
-    import numpy as np
 
     from cdplan.bridges.mavlink import BridgeConfig, MavlinkBridge, load_planner
     from cdplan.bridges.mavlink._connection import (
@@ -348,25 +351,16 @@ def run(args: argparse.Namespace) -> int:
     )
     planner, label = load_planner(args.planner, dt=args.dt)
 
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from cdplan.bridges.mavlink._progress import ProgressPrinter
 
-    console = Console(stderr=True, highlight=False)
-    progress = Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.fields[status]}"),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-        disable=args.quiet,
-    )
-    task = progress.add_task("flight", total=1.0, status="connecting")
-    start_dist = max(1e-6, float(np.hypot(goal[0] - start[0], goal[1] - start[1])))
+    def err(line: str) -> None:
+        print(line, file=sys.stderr, flush=True)
+
+    progress = ProgressPrinter(write=err, prefix="cdplan mavlink: ")
 
     def log(msg: str) -> None:
         if not args.quiet:
-            console.print(f"cdplan mavlink: {msg}", markup=False)
+            err(f"cdplan mavlink: {msg}")
 
     view = None
     if args.view:
@@ -375,17 +369,11 @@ def run(args: argparse.Namespace) -> int:
         view = FlightView.serve(
             port=args.view_port, name=label, radius=args.radius, v_pref=args.v_pref, dt=args.dt
         )
-        console.print(f"cdplan mavlink: viewer at {view.url}", markup=False)
+        err(f"cdplan mavlink: viewer at {view.url}")
 
     def on_tick(state: Any) -> None:
-        dist = float(np.hypot(*(state.goal_world - state.pos_world)))
-        sep = "-" if state.min_separation_m is None else f"{state.min_separation_m:.2f} m"
-        progress.update(
-            task,
-            completed=min(1.0, max(0.0, 1.0 - dist / start_dist)),
-            status=f"{state.phase} alt {state.altitude_m:.1f} m, to goal "
-            f"{dist:.1f} m, min sep {sep}",
-        )
+        if not args.quiet:
+            progress(state)
         if view is not None:
             view.on_tick(state)
 
@@ -406,8 +394,7 @@ def run(args: argparse.Namespace) -> int:
         config=config, planner=planner, planner_name=label, link=link, log=log, on_tick=on_tick
     )
     try:
-        with progress:
-            report = bridge.fly()
+        report = bridge.fly()
     finally:
         bridge.close()
         if mock is not None:

@@ -217,3 +217,39 @@ def test_link_error_with_a_dead_link_stops_cleanly(sim_flight):
     assert r.events[-1].endswith(
         "hover after the link error failed: simulated link failure (write)"
     )
+
+
+def test_progress_lines_about_once_a_second(sim_flight):
+    from cdplan.bridges.mavlink._progress import ProgressPrinter
+
+    lines: list[str] = []
+    f = sim_flight(on_tick=ProgressPrinter(write=lines.append), bridge_kw={"hover_s": 2.0})
+    assert f.report.outcome == "reached"
+    pattern = (
+        r"t= *(\d+\.\d)s (setup|climb|plan|hover) +pos \([+-]\d+\.\d\d, [+-]\d+\.\d\d\) m  "
+        r"alt -?\d+\.\d\d m  \d+\.\d\d m to goal  \d+\.\d\d m/s  min sep -"
+    )
+    parsed = [re.fullmatch(pattern, line) for line in lines]
+    assert all(parsed), lines
+    phases = [m.group(2) for m in parsed]
+    assert phases[0] == "climb" and "plan" in phases and phases[-1] == "hover"
+    times = np.array([float(m.group(1)) for m in parsed])
+    same_phase = np.array(phases[1:]) == np.array(phases[:-1])
+    gaps = np.diff(times)[same_phase]
+    assert np.all(gaps >= 0.95) and np.all(gaps <= 1.3)  # about once a second, per phase
+
+
+def test_model_dt_must_match_the_bridge_dt():
+    from cdplan.bridges.mavlink import BridgeConfig, MavlinkBridge
+    from cdplan.cli import main
+    from cdplan.runtime import Planner
+
+    config = BridgeConfig(connection="udpin:127.0.0.1:14540", goal_world=(0.0, 4.0), dt=0.1)
+    message = (
+        "dt (--dt): expected the model's dt 0.25 s (planner.spec.dt, the tick it was trained "
+        "at), got 0.1 s; only the baselines orca and straight plan at another tick"
+    )
+    with pytest.raises(ValueError, match=re.escape(message)):
+        MavlinkBridge(config=config, planner=Planner.load())
+    MavlinkBridge(config=config, planner=load_planner("orca", dt=0.1)[0])  # baselines: any dt
+    assert main(["mavlink", "--goal", "0,4", "--dt", "0.1"]) == 2

@@ -58,7 +58,11 @@ def test_mock_flight_cli_orca(flavor, tmp_path):
     )
     assert p.returncode == 0, p.stdout + p.stderr
     assert "outcome            reached" in p.stdout
+    # progress on stderr about once a second (not silent until the report)
+    progress = [line for line in p.stderr.splitlines() if " m to goal " in line]
     r = json.loads(report.read_text())
+    assert len(progress) >= r["total_time_s"] - 2, p.stderr
+    assert not any(" m to goal " in line for line in p.stdout.splitlines())
     assert r["outcome"] == "reached" and r["exit_code"] == 0 and r["flavor"] == flavor
     assert r["obstacles_seen"] == 3 and r["min_separation_m"] > 0
     assert r["setpoint_rate_hz"] == pytest.approx(4.0, rel=0.15)
@@ -161,6 +165,8 @@ def test_bridge_cli_errors_are_clear():
     assert p.returncode == 2 and "not loopback" in p.stderr
     p = cdplan("mavlink", "--goal", "0,4", "--dt", "0.001")
     assert p.returncode == 2 and "dt: expected 1/50 s" in p.stderr
+    p = cdplan("mavlink", "--goal", "0,4", "--dt", "0.1")
+    assert p.returncode == 2 and "dt (--dt): expected the model's dt 0.25 s" in p.stderr
     p = cdplan("mavlink", "--goal", "0,4", "--planner", "missing.onnx")
     assert p.returncode == 2 and "planner:" in p.stderr
 
