@@ -5,7 +5,8 @@
 Starts ``cdplan mock-autopilot`` as a separate process on a free loopback port (the same thing
 ``cdplan mavlink --mock px4`` does), then flies the bundled causal planner from (0, -4) to
 (0, 4) in the planner frame (x = East, y = North) at 2 m through 5 ORCA obstacle vehicles,
-printing one line per second from the ``on_tick`` hook and the flight report at the end.
+printing one progress line per second from the ``on_tick`` hook (``ProgressPrinter``, what
+``cdplan mavlink`` prints on stderr) and the flight report at the end.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from cdplan.bridges.mavlink import (
     BridgeConfig,
     MavlinkBridge,
     MockProcess,
-    TickState,
+    ProgressPrinter,
     bound_port,
     load_planner,
     open_link,
@@ -47,17 +48,7 @@ def main() -> int:
         goal_world=(0.0, 4.0),
         altitude_m=2.0,
     )
-    last_print = [-1.0]
-
-    def on_tick(state: TickState) -> None:  # what a viewer would draw
-        if state.t_s - last_print[0] >= 1.0:
-            last_print[0] = state.t_s
-            sep = "n/a" if state.min_separation_m is None else f"{state.min_separation_m:.2f} m"
-            print(
-                f"t={state.t_s:5.1f}s {state.phase:5s} pos=({state.pos_world[0]:+.2f}, "
-                f"{state.pos_world[1]:+.2f}) alt={state.altitude_m:.2f} m "
-                f"obstacles={len(state.obstacles_world)} min sep={sep}"
-            )
+    on_tick = ProgressPrinter(write=print)  # what a viewer would draw: see TickState
 
     with MockProcess(flavor=args.flavor, port=port, args=["--obstacles", "5", "--quiet"]):
         bridge = MavlinkBridge(

@@ -24,6 +24,7 @@ from ._frames import PlannerFrame as PlannerFrame
 from ._mock import MockAutopilot as MockAutopilot
 from ._mock_process import MockProcess as MockProcess
 from ._planners import load_planner as load_planner
+from ._progress import ProgressPrinter as ProgressPrinter
 from ._report import FlightReport as FlightReport
 from ._transport import MavlinkTransport as MavlinkTransport
 from ._transport import Transport as Transport
