@@ -22,6 +22,7 @@ COMMANDS: dict[str, str] = {
     "export": "cdplan.cli._export",
     "eval": "cdplan.cli._eval",
     "reproduce": "cdplan.cli._reproduce",
+    "sweep": "cdplan.cli._sweep",
     "view": "cdplan.cli._view",
     "mavlink": "cdplan.cli._mavlink",
     "mock-autopilot": "cdplan.cli._mock_autopilot",
