@@ -37,9 +37,15 @@ bootstrap = 200
 """
 
 
-def write_tiny(path: Path, out: Path, *, jobs: int = 1) -> Path:
+def _write_tiny(path: Path, out: Path, *, jobs: int = 1) -> Path:
     path.write_text(TINY_TOML.format(out=out, jobs=jobs))
     return path
+
+
+@pytest.fixture(scope="session")
+def write_tiny():
+    """``write_tiny(path, out, jobs=1)``: writes the tiny spec to ``path``; returns ``path``."""
+    return _write_tiny
 
 
 @pytest.fixture

@@ -212,3 +212,10 @@ def test_load_spec_errors(tmp_path):
     bad.write_text("[grid\n")
     with pytest.raises(ValueError, match=re.escape(f"SPEC: {str(bad)!r} is not valid TOML: ")):
         load_spec(bad)
+
+
+def test_the_example_spec_parses():
+    spec = load_spec(Path(__file__).parents[2] / "examples" / "sweeps" / "table7.toml")
+    assert spec.name == "table7" and len(spec.cells) == 18
+    assert spec.cells[0].id == "lstm-rl-v1-circle-crossing-s0-paper"
+    assert spec.cells[0].config == TrainConfig(**PRESETS["paper"], state="v1", seed=0)
