@@ -12,7 +12,10 @@ outcome as it finishes:
 Restart rules (:func:`run_sweep`): a cell with ``result.json`` is done and skipped (its stored
 config and test set must equal the spec's, else the sweep stops before any work); a cell with
 ``error.txt`` is reported as failed again unless ``retry_failed``; any other cell runs, and its
-training resumes from the run's last checkpoint. One cell's failure never stops the others.
+training resumes from the run's last checkpoint. One cell's exception never stops the others.
+A worker process that dies (out of memory, a crash in native code) gives a failed outcome
+without ``error.txt`` for the cells it takes down (with ``local``, every cell still in the
+broken pool), so a restart runs them again.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from .cell import ERROR_NAME, CellTask, cell_status, read_result, run_cell, run_cell_safe
-from .spec import BACKENDS, SweepSpec
+from .spec import SweepSpec
 from .table import build_table, write_table
 
 CellFn = Callable[[CellTask], dict[str, Any]]
@@ -88,19 +91,23 @@ def _last_line(text: str) -> str:
 
 
 def _lost(task: CellTask, exc: BaseException) -> dict[str, Any]:
-    """Outcome of a cell whose worker died (no outcome came back): error.txt from here."""
-    from cdplan.train.checkpoint import atomic_write_text
-
-    text = f"the worker running this cell was lost: {type(exc).__name__}: {exc}\n"
-    task.run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(text, task.run_dir / ERROR_NAME)
+    """Outcome of a cell whose worker died (no outcome came back). No error.txt: the crash may
+    belong to another cell of the same pool (a dead local worker breaks the whole pool), so
+    the next run of the sweep runs this cell again, resuming its checkpoint."""
     return {
         "cell": task.cell.id,
         "status": "failed",
         "seconds": None,
-        "error": _last_line(text),
-        "traceback": text,
+        "error": f"worker lost ({type(exc).__name__}: {exc}); not finished, the next run "
+        "of the sweep runs it again",
     }
+
+
+def _require_ray() -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is None:
+        raise ValueError("--backend ray: Ray is not installed (pip install 'cdplan[sweep]')")
 
 
 def run_local(tasks: Sequence[CellTask], *, jobs: int, cell_fn: CellFn) -> Iterator[dict]:
@@ -115,7 +122,7 @@ def run_local(tasks: Sequence[CellTask], *, jobs: int, cell_fn: CellFn) -> Itera
         for fut in as_completed(futures):
             try:
                 yield fut.result()
-            except Exception as exc:  # BrokenProcessPool: the worker process died
+            except Exception as exc:  # BrokenProcessPool: a worker died, the pool with it
                 yield _lost(futures[fut], exc)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
@@ -131,12 +138,9 @@ def run_ray(
 ) -> Iterator[dict]:
     """The ``ray`` backend (module docstring). Connects with ``ray.init(address=address)`` or
     starts a local instance of ``jobs`` CPUs; shuts down what it started or connected."""
-    try:
-        import ray
-    except ModuleNotFoundError:
-        raise ValueError(
-            "--backend ray: Ray is not installed (pip install 'cdplan[sweep]')"
-        ) from None
+    _require_ray()
+    import ray
+
     connected = False
     if not ray.is_initialized():
         if address:
@@ -167,8 +171,10 @@ def _progress_line(k: int, n: int, outcome: dict[str, Any], spec: SweepSpec) -> 
         m = spec.eval.metrics[0]
         value = outcome["result"]["metrics"][m]
         return head + f"{m} {'-' if value is None else format(value, '.3f')}"
-    run_dir = spec.runs_dir / outcome["cell"]
-    return head + f"{outcome['error']} (traceback: {run_dir / ERROR_NAME})"
+    error_txt = spec.runs_dir / outcome["cell"] / ERROR_NAME
+    if "traceback" not in outcome:  # a lost worker: nothing was written
+        return head + outcome["error"]
+    return head + f"{outcome['error']} (traceback: {error_txt})"
 
 
 def run_sweep(
@@ -186,10 +192,10 @@ def run_sweep(
     importable by the workers). Failed cells are in ``report.failed``; nothing is raised for
     them. ``log``: one line per finished cell and a summary.
     """
-    if spec.backend not in BACKENDS:
-        raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {spec.backend!r}")
     if ray_address and spec.backend != "ray":
         raise ValueError("--ray-address: only with --backend ray")
+    if spec.backend == "ray":
+        _require_ray()
     report = SweepReport(spec)
     results = check_done(spec)
     state = statuses(spec)

@@ -24,7 +24,6 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import itertools
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,11 +31,6 @@ from typing import Any
 
 from cdplan.eval.stats import METRICS
 from cdplan.train.config import PRESETS, TrainConfig
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # Python 3.10: the `tomli` backport (a dependency of the [sweep] extra there)
-    import tomli as tomllib
 
 BACKENDS = ("local", "ray")
 #: Grid axes in cell-id order; all but ``preset`` are TrainConfig fields.
@@ -370,6 +364,15 @@ def parse_spec(data: Mapping[str, Any], *, name: str = "sweep") -> SweepSpec:
 
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and parse the TOML spec at ``path`` (see :func:`parse_spec`)."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10: the backport, a dependency of [sweep] there
+        try:
+            import tomli as tomllib
+        except ModuleNotFoundError:
+            raise ValueError(
+                "SPEC: reading TOML on Python 3.10 needs tomli (pip install 'cdplan[sweep]')"
+            ) from None
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"SPEC: no such file {str(p)!r}")

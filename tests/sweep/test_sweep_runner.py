@@ -4,6 +4,7 @@ rules, and the table's determinism (fast: no training)."""
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from cdplan.sweep.runner import statuses
 from cdplan.sweep.table import write_table
 
 FAIL_MARK = "fail-causal-s1"
+CRASH_MARK = "crash"
 
 
 def fake_cell(task: CellTask) -> dict:
@@ -23,8 +25,11 @@ def fake_cell(task: CellTask) -> dict:
     cell.run_dir.mkdir(parents=True, exist_ok=True)
     with open(cell.run_dir / "calls.txt", "a") as f:
         f.write("x")
-    if cell.state == "causal" and cell.seed == 1 and (cell.run_dir.parents[1] / FAIL_MARK).exists():
+    out = cell.run_dir.parents[1]
+    if cell.state == "causal" and cell.seed == 1 and (out / FAIL_MARK).exists():
         raise ValueError("boom")
+    if (out / CRASH_MARK).exists():
+        os._exit(3)  # the worker process dies: no exception, no outcome
     success = 0.5 + 0.1 * cell.seed + (0.05 if cell.state == "causal" else 0.0)
     result = {
         "cell": cell.id,
@@ -201,3 +206,35 @@ def test_importing_the_sweep_package_loads_neither_torch_nor_ray():
         cwd=Path(__file__).parents[2],
     )
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_a_dead_worker_is_reported_and_its_cells_rerun_on_restart(spec_data):
+    spec = parse_spec({**spec_data, "grid": {**spec_data["grid"], "backbone": ["sarl"]}})
+    spec = spec.replace(jobs=1)
+    spec.out.mkdir(parents=True)
+    (spec.out / CRASH_MARK).touch()
+    lines: list[str] = []
+    report = run_sweep(spec, cell_fn=fake_cell, log=lines.append)
+    assert report.failed == [c.id for c in spec.cells]  # the whole broken pool
+    error = report.outcomes[spec.cells[0].id]["error"]
+    assert error.startswith("worker lost (BrokenProcessPool: ")
+    assert error.endswith("; not finished, the next run of the sweep runs it again")
+    line = next(x for x in lines[1:5] if f"failed {spec.cells[0].id}  " in x)
+    assert line.endswith(error)  # no "(traceback: ...)": nothing was written
+    assert "failed" not in statuses(spec).values()  # no error.txt: not a cell's own failure
+    (spec.out / CRASH_MARK).unlink()
+    assert run_sweep(spec, cell_fn=fake_cell, log=lines.append).ok
+
+
+def test_ray_backend_without_ray_is_one_error(spec_data, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a)
+    )
+    with pytest.raises(
+        ValueError,
+        match=re.escape("--backend ray: Ray is not installed (pip install 'cdplan[sweep]')"),
+    ):
+        run_sweep(parse_spec(spec_data).replace(backend="ray"), cell_fn=fake_cell)
