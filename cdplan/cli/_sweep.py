@@ -18,7 +18,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Train, export and evaluate every cell of SPEC.toml's grid into OUT/runs/<cell>/ "
             "(result.json when done), then write OUT/table.{md,csv,json}: per (backbone, "
-            "state, scenario, preset) the mean over seeds with a 95%% t-interval, and a row per "
+            "state, scenario, preset) the mean over seeds with a 95% t-interval, and a row per "
             "seed. Restarting skips done cells and resumes the others from their checkpoints; "
             "a failed cell (error.txt) does not stop the others (exit status 1). "
             "See docs/sweeps.md."
