@@ -7,8 +7,12 @@ holds the done ones), 2 for a bad spec or option (before any work). See docs/swe
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from ._checks import check_min, check_output_dir
+
+if TYPE_CHECKING:
+    from cdplan.sweep.spec import SweepSpec
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -65,7 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
 
 
-def _dry_run(spec) -> int:
+def _dry_run(spec: SweepSpec) -> int:
     from cdplan.sweep.runner import statuses
 
     state = statuses(spec)

@@ -238,8 +238,12 @@ def _eval(given: Mapping[str, Any]) -> EvalSpec:
             d[key] = _check_type(f"eval.{key}", d[key], kind)
     if "obstacles" in d:
         ob = d["obstacles"]
-        d["obstacles"] = str(_check_type("eval.obstacles", ob, int) if isinstance(ob, int) else ob)
-        _check_type("eval.obstacles", d["obstacles"], str)
+        if isinstance(ob, bool) or not isinstance(ob, (int, str)):
+            raise ValueError(
+                f"eval.obstacles: expected a count (5) or a string like '1-10' or '1,2,3', "
+                f"got {ob!r}"
+            )
+        d["obstacles"] = str(ob)
     if "metrics" in d:
         m = d["metrics"]
         if not isinstance(m, list) or not m or any(x not in TABLE_METRICS for x in m):

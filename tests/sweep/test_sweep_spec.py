@@ -178,6 +178,11 @@ def _error(spec_data, path: str, value, message: str) -> None:
         ("eval.cases", 0, "eval.cases: expected >= 1, got 0"),
         (
             "eval.obstacles",
+            [1, 10],
+            "eval.obstacles: expected a count (5) or a string like '1-10' or '1,2,3', got [1, 10]",
+        ),
+        (
+            "eval.obstacles",
             "1-",
             "eval.obstacles: expected a count like 5, a range like 1-10 or a comma list of "
             "them (1,2,3 or 1-4,6-13), got '1-'",
