@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ._files import write_json, write_text
 from .spec import TABLE_METRICS, Cell, EvalSpec
 
 RESULT_NAME = "result.json"
@@ -44,6 +45,7 @@ class CellTask:
 
     @property
     def run_dir(self) -> Path:
+        """The cell's run folder ``OUT/runs/<cell id>``."""
         return self.cell.run_dir
 
 
@@ -61,14 +63,13 @@ def cell_status(run_dir: Path) -> str:
 
 
 def read_result(run_dir: Path) -> dict[str, Any]:
+    """The content of ``run_dir/result.json``."""
     return json.loads((Path(run_dir) / RESULT_NAME).read_text(encoding="utf-8"))
 
 
 def write_result(run_dir: Path, result: dict[str, Any]) -> None:
-    from cdplan.train.checkpoint import atomic_write_json
-
-    Path(run_dir).mkdir(parents=True, exist_ok=True)
-    atomic_write_json(result, Path(run_dir) / RESULT_NAME)
+    """Write ``result.json`` into ``run_dir`` (atomic: its presence means the cell is done)."""
+    write_json(Path(run_dir) / RESULT_NAME, result)
 
 
 def _train(task: CellTask) -> dict[str, Any]:
@@ -176,10 +177,7 @@ def run_cell_safe(
     except Exception as exc:
         text = traceback.format_exc()
         try:
-            from cdplan.train.checkpoint import atomic_write_text
-
-            task.run_dir.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(text, error_path)
+            write_text(error_path, text)
         except Exception:  # the outcome still carries the error
             text += "\n(could not write error.txt)\n"
         return {

@@ -43,18 +43,22 @@ class SweepReport:
     files: dict[str, Path] = field(default_factory=dict)
 
     def ids(self, status: str) -> list[str]:
+        """Ids of the cells with ``status`` (``done`` / ``failed``), in grid order."""
         return [c.id for c in self.spec.cells if self.outcomes[c.id]["status"] == status]
 
     @property
     def failed(self) -> list[str]:
+        """Ids of the failed cells (this run's failures and the skipped failed ones)."""
         return self.ids("failed")
 
     @property
     def ok(self) -> bool:
+        """Whether every cell is done."""
         return not self.failed
 
 
 def tasks_for(spec: SweepSpec) -> list[CellTask]:
+    """One :class:`CellTask` per cell of ``spec``, in grid order."""
     return [CellTask(c, spec.eval, spec.export_samples, spec.export_seed) for c in spec.cells]
 
 

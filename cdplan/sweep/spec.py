@@ -114,6 +114,7 @@ class EvalSpec:
         )
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready settings (as stored in result.json and the table)."""
         return {**dataclasses.asdict(self), "split": "test", "metrics": list(self.metrics)}
 
 
@@ -140,10 +141,12 @@ class Cell:
         return (self.backbone, self.state, self.scenario, self.preset)
 
     def axes(self) -> dict[str, Any]:
+        """The cell's grid values, axis name -> value."""
         return {k: getattr(self, k) for k in GRID_AXES}
 
 
 def cell_id(backbone: str, state: str, scenario: str, seed: int, preset: str) -> str:
+    """``BACKBONE-STATE-SCENARIO-sSEED-PRESET``, the cell's run folder name."""
     return f"{backbone}-{state}-{scenario}-s{seed}-{preset}"
 
 
@@ -166,6 +169,7 @@ class SweepSpec:
 
     @property
     def runs_dir(self) -> Path:
+        """``OUT/runs``: one folder per cell."""
         return self.out / "runs"
 
     def replace(self, **changes: Any) -> SweepSpec:

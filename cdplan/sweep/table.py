@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ._files import write_json, write_text
 from .spec import Cell, SweepSpec
 
 TABLE_NAMES = {"markdown": "table.md", "csv": "table.csv", "json": "table.json"}
@@ -183,12 +184,9 @@ def csv_rows(table: Mapping[str, Any]) -> tuple[list[str], list[list[Any]]]:
 def write_table(table: Mapping[str, Any], out_dir: str | Path) -> dict[str, Path]:
     """``table.md``, ``table.csv`` and ``table.json`` into ``out_dir`` (atomic); their paths."""
     from cdplan.eval.io import csv_text
-    from cdplan.train.checkpoint import atomic_write_json, atomic_write_text
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {k: out / name for k, name in TABLE_NAMES.items()}
-    atomic_write_text(render_markdown(table), paths["markdown"])
-    atomic_write_text(csv_text(*csv_rows(table)), paths["csv"])
-    atomic_write_json(table, paths["json"])
+    paths = {k: Path(out_dir) / name for k, name in TABLE_NAMES.items()}
+    write_text(paths["markdown"], render_markdown(table))
+    write_text(paths["csv"], csv_text(*csv_rows(table)))
+    write_json(paths["json"], table)
     return paths
