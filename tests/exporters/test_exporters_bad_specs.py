@@ -68,7 +68,19 @@ def test_model_without_metadata_is_refused(model_dir, tmp_path):
         ),
         (
             lambda d: d.update(format_version=1),
-            r"unknown fields \['reward'\] for format version 1",
+            re.escape("unknown fields ['ranges', 'reward'] for format version 1"),
+        ),
+        (
+            lambda d: d["ranges"].update(v_pref=[2.0, 1.0]),
+            re.escape("model spec: ranges 'v_pref' expected [low, high] with 0 <= low <= high"),
+        ),
+        (
+            lambda d: d["ranges"].update(goal_distance_m=-1),
+            re.escape("model spec: ranges 'goal_distance_m' expected a number > 0, got -1.0"),
+        ),
+        (
+            lambda d: d["ranges"].update(speed=1),
+            re.escape("model spec: ranges: unknown fields ['speed']"),
         ),
     ],
 )
