@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from cdplan._scenarios import SCENARIOS
+
 _EPILOG = """\
 examples:
   cdplan mavlink --mock px4                      # mock + bridge: (0,-4) -> (0,4) at 2 m
@@ -78,6 +80,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="with --mock: number of obstacle vehicles (default 5)",
     )
     g.add_argument("--seed", type=int, default=0, help="with --mock: scenario seed (default 0)")
+    g.add_argument(
+        "--scenario",
+        choices=SCENARIOS,
+        default="circle-crossing",
+        help="with --mock: the obstacle scenario; long-route flies a straight route through "
+        "patches of --obstacles crossing vehicles each (default circle-crossing)",
+    )
+    g.add_argument(
+        "--route-length",
+        type=float,
+        default=100.0,
+        help="with --mock --scenario long-route: route length in m, 20..200 (default 100)",
+    )
     g.add_argument(
         "--connection",
         default=None,
@@ -311,8 +326,21 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--goal: required unless --mock is given (X,Y in the planner frame)")
     if args.mock is not None and args.connection is not None:
         raise ValueError("--connection: not used with --mock (the mock gets a free local port)")
-    start = args.start or ((0.0, -4.0) if args.mock else (0.0, 0.0))
-    goal = args.goal or (0.0, 4.0)
+    if args.mock is not None:  # the mock's scenario: home = its robot start, goal = its goal
+        from cdplan.bridges.mavlink import MockConfig, scenario_case
+
+        case = scenario_case(
+            MockConfig(
+                obstacles=args.obstacles,
+                seed=args.seed,
+                scenario=args.scenario,
+                route_length_m=args.route_length,
+            )
+        )
+        start = args.start or tuple(case.robot_start)
+        goal = args.goal or tuple(case.robot_goal)
+    else:
+        start, goal = args.start or (0.0, 0.0), args.goal
     key = None if args.signing_key is None else load_signing_key(args.signing_key)
     if args.mock is not None:
         connection = "udpin:127.0.0.1:0"
@@ -390,6 +418,7 @@ def run(args: argparse.Namespace) -> int:
     if args.mock is not None:
         port = bound_port(link)
         extra = ["--obstacles", str(args.obstacles), "--seed", str(args.seed), "--quiet"]
+        extra += ["--scenario", args.scenario, "--route-length", str(args.route_length)]
         if args.signing_key is not None:
             extra += ["--signing-key", args.signing_key]
         mock = MockProcess(flavor=args.mock, port=port, args=[*extra, *args.mock_arg]).start()

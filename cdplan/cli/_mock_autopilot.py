@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from cdplan._scenarios import SCENARIOS
+
 _EPILOG = """\
 examples:
   cdplan mock-autopilot --flavor px4 --connection udpout:127.0.0.1:14540 --obstacles 5
@@ -53,9 +55,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--scenario",
-        choices=("circle-crossing", "square-crossing"),
+        choices=SCENARIOS,
         default="circle-crossing",
-        help="obstacle scenario (default circle-crossing)",
+        help="obstacle scenario; long-route: patches of --obstacles vehicles each along a "
+        "straight route from home (default circle-crossing)",
+    )
+    p.add_argument(
+        "--route-length",
+        type=float,
+        default=100.0,
+        help="long-route: route length in m, 20..200 (default 100)",
+    )
+    p.add_argument(
+        "--route-patches",
+        type=int,
+        default=3,
+        help="long-route: obstacle patches along the route (default 3)",
     )
     p.add_argument(
         "--crossing-radius",
@@ -213,6 +228,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         scenario=args.scenario,
         crossing_radius_m=args.crossing_radius,
+        route_length_m=args.route_length,
+        route_patches=args.route_patches,
         obstacle_radius_m=args.obstacle_radius,
         obstacle_v_pref=args.obstacle_speed,
         obstacle_altitude_m=args.obstacle_altitude,

@@ -32,7 +32,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..runtime import DEFAULT_REWARD
+from ..runtime import DEFAULT_REWARD, goal_reached
 from ..runtime._actions import N_ACTIONS, action_set
 from ..runtime._observation import Observation
 from .cases import Case, SpawnConfig, check_obstacles, check_scenario, sample_case
@@ -321,7 +321,8 @@ class CrowdNavEnv(gym.Env):
             d_min = float("inf")
         collision = d_min < 0.0
         end = self.robot_pos + v * dt
-        reaching_goal = float(np.hypot(*(end - self.goal))) < self._case_radius
+        # the one arrival rule of the planner, the bridge and the viewer (cdplan.runtime)
+        reaching_goal = goal_reached(end, self.goal, self._case_radius)
         # 3. outcome and reward, CrowdNav's order.
         terminated = truncated = False
         if self.time >= self.time_limit - 1:

@@ -86,6 +86,13 @@ def run_episode(
             f"policy: ORCAPolicy(time_step={planning_dt}) must match the env's "
             f"time_step={base.time_step}"
         )
+    spec = getattr(getattr(policy, "planner", policy), "spec", None)  # a runtime Planner's
+    model_dt = getattr(spec, "dt", None)
+    if model_dt is not None and abs(float(model_dt) - base.time_step) > 1e-9:
+        raise ValueError(
+            f"policy: the model's dt {float(model_dt):g} s (its spec) differs from the env's "
+            f"time_step {base.time_step:g} s; a model plans at the tick it was trained at"
+        )
     options = None if case is None else {"case": case}
     obs, info = env.reset(seed=seed, options=options)
     policy.reset()

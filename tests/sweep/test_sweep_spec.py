@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from cdplan._scenarios import SCENARIOS
 from cdplan.sweep.spec import load_spec, parse_spec
 from cdplan.train.config import PRESETS, TrainConfig
 
@@ -148,8 +149,7 @@ def _error(spec_data, path: str, value, message: str) -> None:
         (
             "grid.scenario",
             ["circle"],
-            "grid.scenario: expected values in ['circle-crossing', 'square-crossing'], got "
-            "'circle'",
+            f"grid.scenario: expected values in {list(SCENARIOS)}, got 'circle'",
         ),
         ("grid.seed", [0, -1], "grid.seed: expected seeds >= 0, got -1"),
         ("grid.seed", ["0"], "grid.seed: expected an integer, got '0'"),

@@ -8,13 +8,20 @@ q values the Planner got from the exported graph.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")
 pytest.importorskip("gymnasium")
 
-from cdplan.runtime import Observation, Planner, pack_inputs  # noqa: E402
+from cdplan.runtime import (  # noqa: E402
+    Observation,
+    Planner,
+    intermediate_goal,
+    pack_inputs,
+)
 from cdplan.sim import CrowdNavEnv  # noqa: E402
 from cdplan.train import DecisionModule  # noqa: E402
 from cdplan.train.causal import history_buffer  # noqa: E402
@@ -33,6 +40,14 @@ def test_history_agrees_with_the_trainer_tick_by_tick(model_dir, state):
     for _tick in range(30):
         obs = Observation.create(**raw)
         cmd = planner.step(raw, return_q=True)
+        if cmd.reached:
+            break
+        # what the planner's graph saw: the far-goal carrot replaces a goal past the trained
+        # distance (the untrained robot may drift there); docs/runtime.md
+        carrot = intermediate_goal(
+            obs.robot_pos, obs.goal, range_m=planner.spec.goal_range_m, carrot_m=planner.carrot_m
+        )
+        obs = dataclasses.replace(obs, goal=carrot)
         buf.begin(obs)
         feed = pack_inputs(module.spec, [obs], histories=[buf], rows=max_obstacles)
         with torch.no_grad():

@@ -22,6 +22,7 @@ from ._flight_log import TickState as TickState
 from ._flight_log import TrajectoryRow as TrajectoryRow
 from ._frames import PlannerFrame as PlannerFrame
 from ._mock import MockAutopilot as MockAutopilot
+from ._mock import scenario_case as scenario_case
 from ._mock_process import MockProcess as MockProcess
 from ._planners import load_planner as load_planner
 from ._progress import ProgressPrinter as ProgressPrinter

@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from cdplan.runtime import goal_reached
+
 from . import _protocol as P
 from ._config import BridgeConfig
 from ._flight_log import FlightLog, TickState, TrajectoryRow
@@ -265,7 +267,7 @@ class MavlinkBridge:
             log.tick_stamps.append(now)
             self._check_mode()
             pos_w = frame.pos_world(s.pos_ned)
-            if float(np.hypot(*(goal - pos_w))) <= cfg.goal_tolerance:
+            if goal_reached(pos_w, goal, cfg.goal_tolerance):  # the planner's and env's rule
                 result.append(("reached", f"within {cfg.goal_tolerance:.2f} m of the goal"))
                 return
             if now - t0 > cfg.time_limit_s:

@@ -198,13 +198,18 @@ class MockConfig:
     connection: str | None = None
     """pymavlink connection string; None: udpout to the flavor's default port."""
     obstacles: int = 5
-    """Number of obstacle vehicles in the crossing scenario (0..50)."""
+    """Number of obstacle vehicles in the crossing scenario, per patch on a long route (0..50)."""
     seed: int = 0
     """Seed of the scenario (test case 0 of this seed)."""
     scenario: str = "circle-crossing"
-    """Obstacle scenario: circle-crossing or square-crossing."""
+    """Obstacle scenario: circle-crossing, square-crossing or long-route (patches of crossing
+    obstacles along a straight route; the vehicle's home is the route's start)."""
     crossing_radius_m: float = 4.0
     """Circle radius R (m); the vehicle's home is the robot start (0, -R)."""
+    route_length_m: float = 100.0
+    """long-route: length of the route (m, 20..200)."""
+    route_patches: int = 3
+    """long-route: number of obstacle patches along the route (>= 1)."""
     obstacle_radius_m: float = 0.3
     """Obstacle radius (m)."""
     obstacle_v_pref: float = 1.0
@@ -251,8 +256,17 @@ class MockConfig:
     """Allow a non-loopback host in ``connection``."""
 
     def __post_init__(self) -> None:
+        from cdplan._scenarios import SCENARIOS
+
         check_choice("flavor", self.flavor, P.FLAVORS)
         check_int("obstacles", self.obstacles, low=0, high=50)
+        check_choice("scenario", self.scenario, SCENARIOS)
+        check_number("route_length_m", self.route_length_m, gt=0.0)
+        if not 20.0 <= self.route_length_m <= 200.0:
+            raise ValueError(
+                f"route_length_m: expected a route of 20..200 m, got {self.route_length_m}"
+            )
+        check_int("route_patches", self.route_patches, low=1, high=20)
         check_choice("traffic", self.traffic, TRAFFIC_KINDS)
         check_choice("crowd_start", self.crowd_start, CROWD_START)
         _check_all(
@@ -274,7 +288,7 @@ class MockConfig:
             ("obstacle_radius_m", "obstacle_altitude_m", "vehicle_radius_m", "response_time_s"),
             ge=0.0,
         )
-        last = self.obstacle_sysid_base + self.obstacles - 1
+        last = self.obstacle_sysid_base + self.obstacle_vehicles - 1
         if not (2 <= self.obstacle_sysid_base and last <= 254):
             raise ValueError(
                 f"obstacle_sysid_base: obstacles need ids {self.obstacle_sysid_base}..{last}, "
@@ -289,6 +303,12 @@ class MockConfig:
             )
         check_signing_key(self.signing_key)
         parse_connection(self.resolved_connection, allow_remote=self.allow_remote)
+
+    @property
+    def obstacle_vehicles(self) -> int:
+        """How many obstacle vehicles the mock flies (``obstacles`` per patch on a long route)."""
+        per = self.route_patches if self.scenario == "long-route" else 1
+        return self.obstacles * per
 
     @property
     def resolved_connection(self) -> str:

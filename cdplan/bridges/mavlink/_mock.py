@@ -77,6 +77,30 @@ class _Schedule:
         return True
 
 
+def scenario_case(config: MockConfig) -> Any:
+    """The simulator case the mock flies its obstacles from: test case 0 of ``config.seed``.
+
+    Its ``robot_start`` is the vehicle's home and ``robot_goal`` the natural goal of the
+    scenario, both in the planner frame (x = East, y = North, m): ``cdplan mavlink --mock``
+    flies from one to the other unless told otherwise.
+    """
+    from cdplan.sim import make_cases
+
+    return make_cases(
+        config.scenario,
+        1,
+        obstacles=config.obstacles,
+        split="test",
+        seed=config.seed,
+        circle_radius=config.crossing_radius_m,
+        obstacle_radius=config.obstacle_radius_m,
+        obstacle_v_pref=config.obstacle_v_pref,
+        robot_radius=config.vehicle_radius_m,
+        route_length=config.route_length_m,
+        route_patches=config.route_patches,
+    )[0]
+
+
 class MockAutopilot:
     """Run with :meth:`run` (blocks until ``stop`` is set, ``duration_s`` passes or Ctrl-C)."""
 
@@ -95,10 +119,9 @@ class MockAutopilot:
         self._crowd: Any = None
         self._crowd_t = 0.0
         self._crowd_next = 0.0
-        # the scenario's robot start (0, -R) sits on the vehicle's home (the NED origin)
-        self._scenario = PlannerFrame(
-            start_ned=(0.0, 0.0), start_world=(0.0, -config.crossing_radius_m)
-        )
+        self.case = scenario_case(config)
+        # the scenario's robot start ((0, -R) in the arena) sits on the vehicle's home (NED 0)
+        self._scenario = PlannerFrame(start_ned=(0.0, 0.0), start_world=self.case.robot_start)
 
     # ------------------------------------------------------------------ helpers
     def now(self) -> float:
@@ -112,23 +135,11 @@ class MockAutopilot:
 
     def _build_crowd(self) -> None:
         cfg = self.config
-        from cdplan.sim import ObstacleCrowd, make_cases
+        from cdplan.sim import ObstacleCrowd
 
-        case = make_cases(
-            cfg.scenario,
-            1,
-            obstacles=cfg.obstacles,
-            split="test",
-            seed=cfg.seed,
-            circle_radius=cfg.crossing_radius_m,
-            obstacle_radius=cfg.obstacle_radius_m,
-            obstacle_v_pref=cfg.obstacle_v_pref,
-            robot_radius=cfg.vehicle_radius_m,
-        )[0]
         self._crowd = ObstacleCrowd.from_case(
-            case, time_step=cfg.crowd_dt_s, robot_visible=cfg.vehicle_visible
+            self.case, time_step=cfg.crowd_dt_s, robot_visible=cfg.vehicle_visible
         )
-        self.case = case
 
     def _vehicle_scenario(self) -> tuple[np.ndarray, np.ndarray]:
         """Our vehicle in the scenario frame (x = E, y = N, robot start at (0, -R))."""
@@ -168,7 +179,7 @@ class MockAutopilot:
         self._enc = self._encoder(mavlink, 1, link_id=0)
         self._obst_enc = [
             self._encoder(mavlink, cfg.obstacle_sysid_base + i, link_id=1 + i)
-            for i in range(cfg.obstacles)
+            for i in range(cfg.obstacle_vehicles)
         ]
         self._rogue_enc = (
             None
@@ -187,7 +198,7 @@ class MockAutopilot:
         }
         self._event(
             f"mock {cfg.flavor} autopilot on {cfg.resolved_connection}, "
-            f"{cfg.obstacles} obstacles ({cfg.traffic})"
+            f"{cfg.obstacle_vehicles} obstacles ({cfg.traffic})"
         )
         if cfg.crowd_start == "immediately":
             self._start_scenario()

@@ -253,3 +253,20 @@ def test_model_dt_must_match_the_bridge_dt():
         MavlinkBridge(config=config, planner=Planner.load())
     MavlinkBridge(config=config, planner=load_planner("orca", dt=0.1)[0])  # baselines: any dt
     assert main(["mavlink", "--goal", "0,4", "--dt", "0.1"]) == 2
+
+
+@pytest.mark.parametrize("name", ["cd-lstm-rl", "lstm-rl"])
+def test_a_far_goal_is_flown_to_with_the_bundled_planner(sim_flight, name):
+    """100 m away, no obstacles: the runtime's far-goal carrot brings the vehicle there."""
+    from cdplan import Planner
+
+    goal = (60.0, 80.0)  # 100 m from home
+    f = sim_flight(
+        planner=Planner.load(name),
+        bridge_kw={"goal_world": goal, "start_world": (0.0, 0.0), "time_limit_s": 300.0},
+    )
+    r = f.report
+    assert r.outcome == "reached", r.to_text()
+    assert r.path_length_m <= 1.5 * 100.0
+    if name == "lstm-rl":  # flies straight where the way is clear (docs/runtime.md)
+        assert r.path_length_m <= 1.05 * 100.0 and r.flight_time_s <= 1.15 * 100.0 + 5.0
