@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
+
+from ._dataclass_args import DataclassOptions
+from ._mock_autopilot import SIGNING_KEY_OPTION, signing_key
 
 _EPILOG = """\
 examples:
@@ -19,16 +23,6 @@ or left, setup failed); 130 Ctrl-C (after hovering); 2 bad arguments.
 """
 
 
-def _pair(text: str) -> tuple[float, float]:
-    parts = str(text).split(",")
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        return float(parts[0]), float(parts[1])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y in metres, got {text!r}") from None
-
-
 def _ids(text: str) -> tuple[int, ...]:
     out: list[int] = []
     try:
@@ -43,6 +37,49 @@ def _ids(text: str) -> tuple[int, ...]:
             f"expected system ids like 2-11,20, got {text!r}"
         ) from None
     return tuple(out)
+
+
+def _options() -> DataclassOptions[Any]:
+    """Every :class:`BridgeConfig` field but the two the command fills in (``connection``:
+    its default depends on --flavor and --mock; ``trajectory_csv``: an output, checked first)."""
+    from cdplan.bridges.mavlink._config import ON_GOAL, BridgeConfig
+    from cdplan.bridges.mavlink._protocol import FLAVORS
+
+    ids = {"type": _ids, "metavar": "IDS"}
+    return DataclassOptions(
+        BridgeConfig,
+        exclude=("connection", "trajectory_csv"),
+        # the flag names the command had before its options were generated (docs/mavlink.md)
+        flags={
+            "goal_world": ("--goal",),
+            "start_world": ("--start",),
+            "altitude_m": ("--altitude",),
+            "goal_tolerance_m": ("--goal-tolerance",),
+            "time_limit_s": ("--time-limit",),
+            "obstacle_timeout_s": ("--obstacle-timeout",),
+            "vertical_band_m": ("--vertical-band",),
+            "position_timeout_s": ("--position-timeout",),
+            "heartbeat_timeout_s": ("--heartbeat-timeout",),
+            "connect_timeout_s": ("--connect-timeout",),
+            "setup_timeout_s": ("--setup-timeout",),
+            "position_rate_hz": ("--position-rate",),
+        },
+        options={
+            "goal_world": {"metavar": "X,Y"},
+            "start_world": {"metavar": "X,Y"},
+            "flavor": {"choices": ("auto", *FLAVORS)},
+            "on_goal": {"choices": ON_GOAL},
+            "obstacle_sysids": ids,
+            "traffic_sysids": ids,
+            "signing_key": SIGNING_KEY_OPTION,
+        },
+        default_text={
+            "goal_world": "0,4 with --mock, else required",
+            "start_world": "0,0; 0,-4 with --mock",
+            "max_speed": "--v-pref",
+            "obstacle_sysids": "2-11",
+        },
+    )
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -86,178 +123,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "udpin:127.0.0.1:14550 with --flavor ardupilot",
     )
     g.add_argument(
-        "--flavor",
-        choices=("auto", "px4", "ardupilot"),
-        default="auto",
-        help="expected autopilot; auto detects it from the heartbeat (default)",
-    )
-    g.add_argument(
-        "--allow-remote",
-        action="store_true",
-        help="allow non-loopback hosts in --connection (default: loopback only)",
-    )
-    g.add_argument(
-        "--signing-key",
-        default=None,
-        metavar="HEX|FILE",
-        help="MAVLink 2 signing key: 64 hex digits or a file with them; sign all "
-        "output and reject unsigned input",
-    )
-    g.add_argument(
-        "--vehicle-sysid", type=int, default=1, help="system id of the vehicle to fly (default 1)"
-    )
-    g.add_argument(
-        "--source-system",
-        type=int,
-        default=255,
-        help="our own system id (component 191, onboard computer; default 255)",
-    )
-    g.add_argument(
-        "--connect-timeout",
-        type=float,
-        default=15.0,
-        help="seconds to wait for the vehicle's first heartbeat (default 15)",
-    )
-    g.add_argument(
-        "--heartbeat-timeout",
-        type=float,
-        default=3.0,
-        help="abort when no vehicle heartbeat arrives for this long (s, default 3)",
-    )
-    g.add_argument(
-        "--setup-timeout",
-        type=float,
-        default=30.0,
-        help="seconds allowed for each of mode switch, arming and climb (default 30)",
-    )
-
-    g = p.add_argument_group("flight")
-    g.add_argument(
-        "--goal",
-        type=_pair,
-        default=None,
-        metavar="X,Y",
-        help="goal in the planner frame (x = East, y = North, m); required without --mock",
-    )
-    g.add_argument(
-        "--start",
-        type=_pair,
-        default=None,
-        metavar="X,Y",
-        help="planner-frame name of the vehicle's start position (default 0,0; 0,-4 with --mock)",
-    )
-    g.add_argument(
-        "--altitude",
-        type=float,
-        default=2.0,
-        help="flight altitude above the EKF origin (m, default 2)",
-    )
-    g.add_argument(
         "--planner",
         default="bundled",
         help="bundled (default: the causal CD-LSTM-RL planner), a bundled name "
         "(cd-lstm-rl, lstm-rl), a path to an .onnx planner, or a baseline: orca, "
         "straight",
     )
-    g.add_argument(
-        "--dt",
-        type=float,
-        default=0.25,
-        help="planner tick (s), 0.02 (50 Hz) .. 1; must be the model's dt (0.25, default); "
-        "the baselines orca / straight take any",
-    )
-    g.add_argument(
-        "--v-pref",
-        type=float,
-        default=1.0,
-        help="preferred speed given to the planner (m/s, default 1)",
-    )
-    g.add_argument(
-        "--radius",
-        type=float,
-        default=0.3,
-        help="vehicle radius for planning and separation (m, default 0.3)",
-    )
-    g.add_argument(
-        "--max-speed",
-        type=float,
-        default=None,
-        help="hard limit on every setpoint's speed (m/s; default = --v-pref)",
-    )
-    g.add_argument(
-        "--max-vertical-speed",
-        type=float,
-        default=1.0,
-        help="limit on vertical setpoint speed (m/s, default 1)",
-    )
-    g.add_argument(
-        "--goal-tolerance",
-        type=float,
-        default=None,
-        help="goal reached within this distance (m; default = --radius)",
-    )
-    g.add_argument(
-        "--time-limit",
-        type=float,
-        default=30.0,
-        help="timeout of the planning phase (s, default 30)",
-    )
-    g.add_argument(
-        "--on-goal",
-        choices=("hover", "land", "rtl"),
-        default="hover",
-        help="at the goal: hover (default), land, or return to launch",
-    )
-    g.add_argument(
-        "--position-timeout",
-        type=float,
-        default=0.5,
-        help="own position older than this (s) is stale -> hover (default 0.5)",
-    )
-    g.add_argument(
-        "--position-rate",
-        type=float,
-        default=20.0,
-        help="LOCAL_POSITION_NED rate requested from the vehicle (Hz, default 20)",
-    )
-
-    g = p.add_argument_group("obstacles")
-    g.add_argument(
-        "--obstacle-sysids",
-        type=_ids,
-        default=tuple(range(2, 12)),
-        metavar="IDS",
-        help="system ids whose LOCAL_POSITION_NED / GLOBAL_POSITION_INT are "
-        "obstacles, e.g. 2-11,20 (default 2-11); all other ids are ignored",
-    )
-    g.add_argument(
-        "--traffic-sysids",
-        type=_ids,
-        default=None,
-        metavar="IDS",
-        help="system ids whose ADSB_VEHICLE reports are obstacles (default: the vehicle's own id)",
-    )
-    g.add_argument(
-        "--obstacle-radius",
-        type=float,
-        default=0.3,
-        help="radius of MAVLink obstacle vehicles (m, default 0.3)",
-    )
-    g.add_argument(
-        "--traffic-radius", type=float, default=0.3, help="radius of ADS-B traffic (m, default 0.3)"
-    )
-    g.add_argument(
-        "--obstacle-timeout",
-        type=float,
-        default=2.0,
-        help="forget an obstacle not heard from for this long (s, default 2)",
-    )
-    g.add_argument(
-        "--vertical-band",
-        type=float,
-        default=10.0,
-        help="ignore obstacles more than this far above / below us (m, default 10)",
-    )
+    _options().add_to(p.add_argument_group("flight (cdplan.bridges.mavlink.BridgeConfig)"))
 
     g = p.add_argument_group("output")
     g.add_argument(
@@ -288,72 +160,55 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
 
 
+def bridge_config(args: argparse.Namespace) -> tuple[Any, str | None]:
+    """The :class:`BridgeConfig` of parsed ``cdplan mavlink`` arguments, and the
+    ``--signing-key`` text as given (None: unsigned). ``ValueError`` names the bad option."""
+    import dataclasses
+
+    from cdplan.bridges.mavlink._connection import DEFAULT_CONNECTIONS
+
+    options = _options()
+    given = options.given(args)
+    if args.mock is None and "goal_world" not in given:
+        raise ValueError("--goal: required unless --mock is given (X,Y in the planner frame)")
+    if args.mock is not None and args.connection is not None:
+        raise ValueError("--connection: not used with --mock (the mock gets a free local port)")
+    flavor = given.get("flavor", "auto")
+    if args.mock is not None:
+        connection = "udpin:127.0.0.1:0"
+        flavor = args.mock if flavor == "auto" else flavor
+    else:
+        connection = (
+            args.connection or DEFAULT_CONNECTIONS["ardupilot" if flavor == "ardupilot" else "px4"]
+        )
+    key_text = given.get("signing_key")
+    config = options.build(
+        args,
+        base={"goal_world": (0.0, 4.0), "start_world": (0.0, -4.0) if args.mock else (0.0, 0.0)},
+        connection=connection,
+        flavor=flavor,
+        signing_key=signing_key(key_text),
+        trajectory_csv=args.trajectory,
+    )
+    if "max_speed" not in given:  # the command's default: the preferred speed
+        config = dataclasses.replace(config, max_speed=config.v_pref)
+    return config, key_text
+
+
 def run(args: argparse.Namespace) -> int:
     from ._checks import check_output_file
 
     check_output_file(args.json, flag="--json")
     check_output_file(args.trajectory, flag="--trajectory")
     import sys
-    from typing import Any
 
-    from cdplan.bridges.mavlink import BridgeConfig, MavlinkBridge, load_planner
-    from cdplan.bridges.mavlink._connection import (
-        DEFAULT_CONNECTIONS,
-        bound_port,
-        load_signing_key,
-        open_link,
-        parse_connection,
-    )
+    from cdplan.bridges.mavlink import MavlinkBridge, load_planner
+    from cdplan.bridges.mavlink._connection import bound_port, open_link, parse_connection
     from cdplan.bridges.mavlink._mock_process import MockProcess
     from cdplan.bridges.mavlink._report import write_report_json
 
-    if args.mock is None and args.goal is None:
-        raise ValueError("--goal: required unless --mock is given (X,Y in the planner frame)")
-    if args.mock is not None and args.connection is not None:
-        raise ValueError("--connection: not used with --mock (the mock gets a free local port)")
-    start = args.start or ((0.0, -4.0) if args.mock else (0.0, 0.0))
-    goal = args.goal or (0.0, 4.0)
-    key = None if args.signing_key is None else load_signing_key(args.signing_key)
-    if args.mock is not None:
-        connection = "udpin:127.0.0.1:0"
-        flavor = args.mock if args.flavor == "auto" else args.flavor
-    else:
-        flavor = args.flavor
-        connection = (
-            args.connection or DEFAULT_CONNECTIONS["ardupilot" if flavor == "ardupilot" else "px4"]
-        )
-    config = BridgeConfig(
-        connection=connection,
-        goal_world=goal,
-        start_world=start,
-        altitude_m=args.altitude,
-        dt=args.dt,
-        v_pref=args.v_pref,
-        radius=args.radius,
-        max_speed=args.v_pref if args.max_speed is None else args.max_speed,
-        max_vertical_speed=args.max_vertical_speed,
-        goal_tolerance_m=args.goal_tolerance,
-        time_limit_s=args.time_limit,
-        flavor=flavor,
-        vehicle_sysid=args.vehicle_sysid,
-        obstacle_sysids=args.obstacle_sysids,
-        traffic_sysids=args.traffic_sysids,
-        obstacle_radius=args.obstacle_radius,
-        traffic_radius=args.traffic_radius,
-        obstacle_timeout_s=args.obstacle_timeout,
-        vertical_band_m=args.vertical_band,
-        position_timeout_s=args.position_timeout,
-        heartbeat_timeout_s=args.heartbeat_timeout,
-        connect_timeout_s=args.connect_timeout,
-        setup_timeout_s=args.setup_timeout,
-        position_rate_hz=args.position_rate,
-        on_goal=args.on_goal,
-        signing_key=key,
-        allow_remote=args.allow_remote,
-        source_system=args.source_system,
-        trajectory_csv=args.trajectory,
-    )
-    planner, label = load_planner(args.planner, dt=args.dt)
+    config, key_text = bridge_config(args)
+    planner, label = load_planner(args.planner, dt=config.dt)
 
     from cdplan.bridges.mavlink._progress import ProgressPrinter
 
@@ -371,7 +226,11 @@ def run(args: argparse.Namespace) -> int:
         from cdplan.viz._flight import FlightView
 
         view = FlightView.serve(
-            port=args.view_port, name=label, radius=args.radius, v_pref=args.v_pref, dt=args.dt
+            port=args.view_port,
+            name=label,
+            radius=config.radius,
+            v_pref=config.v_pref,
+            dt=config.dt,
         )
         err(f"cdplan mavlink: viewer at {view.url}")
 
@@ -382,7 +241,7 @@ def run(args: argparse.Namespace) -> int:
             view.on_tick(state)
 
     link = open_link(
-        parse_connection(connection, allow_remote=args.allow_remote),
+        parse_connection(config.connection, allow_remote=config.allow_remote),
         source_system=config.source_system,
         source_component=config.source_component,
     )
@@ -390,8 +249,8 @@ def run(args: argparse.Namespace) -> int:
     if args.mock is not None:
         port = bound_port(link)
         extra = ["--obstacles", str(args.obstacles), "--seed", str(args.seed), "--quiet"]
-        if args.signing_key is not None:
-            extra += ["--signing-key", args.signing_key]
+        if key_text is not None:  # as given: a key file passes on as its name, not the key
+            extra += ["--signing-key", key_text]
         mock = MockProcess(flavor=args.mock, port=port, args=[*extra, *args.mock_arg]).start()
         log(f"started mock {args.mock} autopilot (pid {mock.proc.pid}) -> udp port {port}")
     bridge = MavlinkBridge(

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
+
+from ._dataclass_args import DataclassOptions, arg_type
 
 _EPILOG = """\
 examples:
@@ -16,6 +19,80 @@ Stops on Ctrl-C / SIGTERM or after --duration, writing --record atomically.
 """
 
 
+#: ``signing_key`` on the command line (both MAVLink commands): kept as the text given, which
+#: :func:`signing_key` loads; ``cdplan mavlink --mock`` hands the same text (a file name stays a
+#: file name, out of the process list) to its mock.
+SIGNING_KEY_OPTION: dict[str, Any] = {
+    "type": str,
+    "metavar": "HEX|FILE",
+    "help": "MAVLink 2 signing key: 64 hex digits, or a file holding them (or 32 raw bytes); "
+    "sign all output and reject unsigned input",
+}
+
+
+def signing_key(text: str | None) -> bytes | None:
+    """The key of a ``--signing-key`` text (``None``: not given, unsigned)."""
+    from cdplan.bridges.mavlink._connection import load_signing_key
+
+    return None if text is None else load_signing_key(text)
+
+
+def _options() -> tuple[DataclassOptions[Any], DataclassOptions[Any]]:
+    """The :class:`MockConfig` options and, for its ``faults``, the :class:`FaultConfig` ones."""
+    from functools import partial
+
+    from cdplan.bridges.mavlink._config import CROWD_START, TRAFFIC_KINDS, MockConfig
+    from cdplan.bridges.mavlink._faults import FaultConfig, Window
+    from cdplan.bridges.mavlink._protocol import FLAVORS
+
+    mock = DataclassOptions(
+        MockConfig,
+        exclude=("faults",),
+        # the flag names the command had before its options were generated (docs/mavlink.md)
+        flags={
+            "crossing_radius_m": ("--crossing-radius",),
+            "obstacle_radius_m": ("--obstacle-radius",),
+            "obstacle_v_pref": ("--obstacle-speed",),
+            "obstacle_altitude_m": ("--obstacle-altitude",),
+            "heartbeat_hz": ("--heartbeat-rate",),
+            "position_hz": ("--position-rate",),
+            "obstacle_hz": ("--obstacle-rate",),
+            "response_time_s": ("--response-time",),
+            "duration_s": ("--duration",),
+        },
+        options={
+            "flavor": {"choices": FLAVORS},
+            "scenario": {"choices": ("circle-crossing", "square-crossing")},
+            "traffic": {"choices": TRAFFIC_KINDS},
+            "crowd_start": {"choices": CROWD_START},
+            "signing_key": SIGNING_KEY_OPTION,
+            "record": {"metavar": "FILE"},
+        },
+    )
+
+    def window(name: str) -> dict[str, Any]:
+        parse = arg_type(partial(Window.parse, name=name), name="window")
+        return {"type": parse, "metavar": "START[:DURATION]"}
+
+    faults = DataclassOptions(
+        FaultConfig,
+        prefix="fault_",
+        flags={
+            "loss_pct": ("--loss",),
+            "latency_s": ("--latency",),
+            "heartbeat_dropout": ("--drop-heartbeats",),
+            "position_dropout": ("--drop-position",),
+        },
+        options={
+            "loss_pct": {"metavar": "PCT"},
+            "latency_s": {"metavar": "S"},
+            "heartbeat_dropout": window("heartbeat_dropout"),
+            "position_dropout": window("position_dropout"),
+        },
+    )
+    return mock, faults
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "mock-autopilot",
@@ -27,210 +104,33 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument(
-        "--flavor",
-        choices=("px4", "ardupilot"),
-        default="px4",
-        help="autopilot conventions: heartbeat type, custom modes, timeouts (default px4)",
-    )
-    p.add_argument(
-        "--connection",
-        default=None,
-        help="pymavlink connection string; default udpout:127.0.0.1:14540 (px4) or "
-        "udpout:127.0.0.1:14550 (ardupilot), where the bridge listens",
-    )
-    p.add_argument(
-        "--obstacles",
-        type=int,
-        default=5,
-        help="number of obstacle vehicles in the crossing scenario (default 5)",
-    )
-    p.add_argument(
-        "--seed",
-        type=int,
-        default=0,
-        help="seed of the scenario (test case index 0 of this seed; default 0)",
-    )
-    p.add_argument(
-        "--scenario",
-        choices=("circle-crossing", "square-crossing"),
-        default="circle-crossing",
-        help="obstacle scenario (default circle-crossing)",
-    )
-    p.add_argument(
-        "--crossing-radius",
-        type=float,
-        default=4.0,
-        help="circle radius R (m); the vehicle's home is the scenario's robot start "
-        "(0, -R), its goal (0, R) is 2R north of home (default 4)",
-    )
-    p.add_argument(
-        "--traffic",
-        choices=("local", "global", "adsb"),
-        default="local",
-        help="how obstacles are published: LOCAL_POSITION_NED or GLOBAL_POSITION_INT "
-        "from their own system ids, or ADSB_VEHICLE relayed by the vehicle "
-        "(default local)",
-    )
-    p.add_argument(
-        "--obstacle-radius", type=float, default=0.3, help="obstacle radius (m, default 0.3)"
-    )
-    p.add_argument(
-        "--obstacle-speed",
-        type=float,
-        default=1.0,
-        help="obstacle preferred speed (m/s, default 1)",
-    )
-    p.add_argument(
-        "--obstacle-altitude",
-        type=float,
-        default=2.0,
-        help="altitude the obstacles fly at (m above home, default 2)",
-    )
-    p.add_argument(
-        "--obstacle-sysid-base",
-        type=int,
-        default=2,
-        help="system id of the first obstacle; the others follow (default 2)",
-    )
-    p.add_argument(
-        "--vehicle-visible",
-        action="store_true",
-        help="obstacles see and avoid our vehicle (default: invisible, as in training)",
-    )
-    p.add_argument(
-        "--crowd-start",
-        choices=("airborne", "immediately"),
-        default="airborne",
-        help="when the obstacles start moving: once the vehicle reaches 80%% of the "
-        "obstacle altitude (default) or at once",
-    )
-    p.add_argument(
-        "--heartbeat-rate",
-        type=float,
-        default=1.0,
-        help="vehicle HEARTBEAT rate (Hz, default 1 like PX4 / ArduPilot)",
-    )
-    p.add_argument(
-        "--position-rate",
-        type=float,
-        default=10.0,
-        help="LOCAL_POSITION_NED rate before SET_MESSAGE_INTERVAL changes it (Hz, default 10)",
-    )
-    p.add_argument(
-        "--obstacle-rate", type=float, default=10.0, help="obstacle position rate (Hz, default 10)"
-    )
-    p.add_argument(
-        "--response-time",
-        type=float,
-        default=0.2,
-        help="first-order velocity response time constant (s, default 0.2)",
-    )
-    p.add_argument(
-        "--loss",
-        type=float,
-        default=0.0,
-        metavar="PCT",
-        help="fault: drop this percentage of packets in both directions (default 0)",
-    )
-    p.add_argument(
-        "--latency",
-        type=float,
-        default=0.0,
-        metavar="S",
-        help="fault: delay every packet the mock sends by S seconds (default 0)",
-    )
-    p.add_argument(
-        "--drop-heartbeats",
-        default=None,
-        metavar="START[:DURATION]",
-        help="fault: send no vehicle HEARTBEAT in this window (s after airborne)",
-    )
-    p.add_argument(
-        "--drop-position",
-        default=None,
-        metavar="START[:DURATION]",
-        help="fault: send no vehicle position in this window (heartbeats go on)",
-    )
-    p.add_argument(
-        "--rogue-sysid",
-        type=int,
-        default=None,
-        help="fault: an extra, unconfigured system that spoofs a vehicle sitting on "
-        "ours and commands it to land (a bridge must ignore it)",
-    )
-    p.add_argument("--fault-seed", type=int, default=0, help="seed of the packet-loss draws")
-    p.add_argument(
-        "--signing-key",
-        default=None,
-        metavar="HEX|FILE",
-        help="MAVLink 2 signing: 64 hex digits or a file holding them; sign all "
-        "output and reject unsigned input",
-    )
-    p.add_argument(
-        "--duration",
-        type=float,
-        default=None,
-        help="stop after this many seconds (default: run until Ctrl-C / SIGTERM)",
-    )
-    p.add_argument(
-        "--record",
-        default=None,
-        metavar="FILE",
-        help="write a JSON log of setpoints, commands and events here at exit",
-    )
-    p.add_argument(
-        "--allow-remote", action="store_true", help="allow a non-loopback host in --connection"
-    )
+    mock, faults = _options()
+    mock.add_to(p.add_argument_group("mock (cdplan.bridges.mavlink.MockConfig)"))
+    faults.add_to(p.add_argument_group("faults (cdplan.bridges.mavlink.FaultConfig)"))
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
-def run(args: argparse.Namespace) -> int:
-    from ._checks import check_output_file
+def mock_config(args: argparse.Namespace) -> Any:
+    """The :class:`MockConfig` of parsed ``cdplan mock-autopilot`` arguments; ``ValueError``
+    names the bad option."""
+    options, fault_options = _options()
+    return options.build(
+        args,
+        faults=fault_options.build(args),
+        signing_key=signing_key(options.given(args).get("signing_key")),
+    )
 
-    check_output_file(args.record, flag="--record")
+
+def run(args: argparse.Namespace) -> int:
     import signal
     import sys
 
-    from cdplan.bridges.mavlink import FaultConfig, MockAutopilot, MockConfig, Window
-    from cdplan.bridges.mavlink._connection import load_signing_key
+    from cdplan.bridges.mavlink import MockAutopilot
 
-    faults = FaultConfig(
-        loss_pct=args.loss,
-        latency_s=args.latency,
-        heartbeat_dropout=None
-        if args.drop_heartbeats is None
-        else Window.parse(args.drop_heartbeats, name="--drop-heartbeats"),
-        position_dropout=None
-        if args.drop_position is None
-        else Window.parse(args.drop_position, name="--drop-position"),
-        seed=args.fault_seed,
-    )
-    config = MockConfig(
-        flavor=args.flavor,
-        connection=args.connection,
-        obstacles=args.obstacles,
-        seed=args.seed,
-        scenario=args.scenario,
-        crossing_radius_m=args.crossing_radius,
-        obstacle_radius_m=args.obstacle_radius,
-        obstacle_v_pref=args.obstacle_speed,
-        obstacle_altitude_m=args.obstacle_altitude,
-        obstacle_sysid_base=args.obstacle_sysid_base,
-        traffic=args.traffic,
-        vehicle_visible=args.vehicle_visible,
-        crowd_start=args.crowd_start,
-        heartbeat_hz=args.heartbeat_rate,
-        position_hz=args.position_rate,
-        obstacle_hz=args.obstacle_rate,
-        response_time_s=args.response_time,
-        faults=faults,
-        rogue_sysid=args.rogue_sysid,
-        signing_key=None if args.signing_key is None else load_signing_key(args.signing_key),
-        duration_s=args.duration,
-        record=args.record,
-        allow_remote=args.allow_remote,
-    )
+    from ._checks import check_output_file
+
+    config = mock_config(args)
+    check_output_file(config.record, flag="--record")
     mock = MockAutopilot(config=config)
     signal.signal(signal.SIGTERM, lambda *_: mock.stop.set())
     if not args.quiet:

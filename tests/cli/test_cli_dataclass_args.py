@@ -10,7 +10,7 @@ from typing import Literal
 
 import pytest
 
-from cdplan.cli._dataclass_args import DataclassOptions, attribute_docstrings
+from cdplan.cli._dataclass_args import DataclassOptions, arg_type, attribute_docstrings
 
 
 def _percent(text: str) -> float:
@@ -111,12 +111,12 @@ def test_bad_values_are_argparse_errors(capsys):
 def test_post_init_value_error_is_one_line_exit_2_with_a_parser(capsys):
     p, opts = _parser()
     args = p.parse_args(["--count", "-1"])
-    with pytest.raises(ValueError, match=re.escape("count: expected >= 0, got -1")):
+    with pytest.raises(ValueError, match=re.escape("count (--count): expected >= 0, got -1")):
         opts.build(args)
     with pytest.raises(SystemExit) as exc:
         opts.build(args, parser=p)
     assert exc.value.code == 2
-    assert capsys.readouterr().err == "toy: error: count: expected >= 0, got -1\n"
+    assert capsys.readouterr().err == "toy: error: count (--count): expected >= 0, got -1\n"
 
 
 def test_exclude_options_and_no_defaults(capsys):
@@ -129,3 +129,58 @@ def test_exclude_options_and_no_defaults(capsys):
     assert "--out" not in text and "(default:" not in text and "--name N custom" in text
     with pytest.raises(ValueError, match=re.escape("options: not fields of Toy: ['nope']")):
         DataclassOptions(Toy, options={"nope": {}})
+
+
+@dataclass(frozen=True)
+class Inner:
+    seed: int = 0
+    """Seed of the inner draws."""
+    key: bytes | None = None
+    """A ``bytes`` key; no generated option for it."""
+
+
+def test_flags_prefix_default_text_and_a_command_type(capsys):
+    p = argparse.ArgumentParser(prog="toy")
+    toy = DataclassOptions(
+        Toy,
+        flags={"rate_hz": ("--rate", "--hz")},
+        default_text={"name": "the run's name"},
+    )
+    inner = DataclassOptions(
+        Inner, prefix="inner_", options={"key": {"type": str.encode, "metavar": "KEY"}}
+    )
+    toy.add_to(p)
+    inner.add_to(p)
+    args = p.parse_args(["--hz", "4", "--inner-seed", "2", "--inner-key", "k"])
+    assert toy.given(args) == {"rate_hz": 4.0}
+    assert inner.build(args) == Inner(seed=2, key=b"k")
+    assert toy.option_name("rate_hz") == "--rate" and inner.dest("seed") == "inner_seed"
+    with pytest.raises(SystemExit):
+        p.parse_args(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--rate X, --hz X Control rate (Hz)" in text and "--rate-hz" not in text
+    assert "--name TEXT default: the run's name --count" in text
+    assert "--inner-key KEY A bytes key; no generated option for it." in text
+    with pytest.raises(TypeError, match=re.escape("key: no option for type <class 'bytes'>")):
+        DataclassOptions(Inner).add_to(argparse.ArgumentParser())
+
+
+def test_errors_name_the_flag_and_arg_type_keeps_the_message(capsys):
+    p = argparse.ArgumentParser(prog="toy")
+    opts = DataclassOptions(Toy, flags={"count": ("--n",)})
+    opts.add_to(p)
+    with pytest.raises(ValueError, match=re.escape("count (--n): expected >= 0, got -1")):
+        opts.build(p.parse_args(["--n", "-1"]))
+
+    def positive(text: str) -> int:
+        if int(text) <= 0:
+            raise ValueError(f"expected > 0, got {text}")
+        return int(text)
+
+    q = argparse.ArgumentParser(prog="toy")
+    q.add_argument("--k", type=arg_type(positive))
+    with pytest.raises(SystemExit):
+        q.parse_args(["--k", "0"])
+    assert (
+        capsys.readouterr().err.splitlines()[-1] == "toy: error: argument --k: expected > 0, got 0"
+    )

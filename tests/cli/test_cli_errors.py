@@ -111,8 +111,8 @@ def test_demo_with_an_unknown_model(capsys):
     )
 
 
-# Run in one fresh interpreter: after each call, is torch loaded? (The CLI imports it only to
-# do the work, so help and every argument error must leave it out.)
+# Run in one fresh interpreter: after each call, is torch (or pymavlink) loaded? (The CLI
+# imports them only to do the work, so help and every argument error must leave them out.)
 _PROBE = """
 import json, sys, time
 from cdplan.cli import main
@@ -123,12 +123,13 @@ for argv in json.loads(sys.argv[1]):
         rc = main(argv)
     except SystemExit as exc:
         rc = exc.code
-    out.append([argv, rc, "torch" in sys.modules, time.perf_counter() - t0])
+    heavy = [m for m in ("torch", "pymavlink") if m in sys.modules]
+    out.append([argv, rc, heavy, time.perf_counter() - t0])
 print(json.dumps(out))
 """
 
 
-def test_help_and_argument_errors_never_import_torch(tmp_path):
+def test_help_and_argument_errors_never_import_torch_or_pymavlink(tmp_path):
     run = str(tmp_path / "run")
     calls = [
         ["train", "--help"],
@@ -142,6 +143,13 @@ def test_help_and_argument_errors_never_import_torch(tmp_path):
         ["eval", "--help"],
         ["eval", "straight", "--cases", "0"],
         ["eval", "straight", "--json", "/proc/x/e.json"],
+        ["mavlink", "--help"],
+        ["mavlink", "--goal", "x"],
+        ["mavlink", "--goal", "0,4", "--altitude", "-1"],
+        ["mavlink", "--goal", "0,4", "--connection", "udpin:10.0.0.1:14540"],
+        ["mock-autopilot", "--help"],
+        ["mock-autopilot", "--obstacles", "99"],
+        ["mock-autopilot", "--drop-heartbeats", "x"],
     ]
     proc = subprocess.run(
         [sys.executable, "-c", _PROBE, json.dumps(calls)],
@@ -153,8 +161,8 @@ def test_help_and_argument_errors_never_import_torch(tmp_path):
     )
     assert "Traceback" not in proc.stderr
     results = json.loads(proc.stdout.strip().splitlines()[-1])
-    for argv, rc, torch_loaded, _seconds in results:
+    for argv, rc, heavy, _seconds in results:
         assert rc == (0 if "--help" in argv else 2), argv
-        assert not torch_loaded, argv
+        assert heavy == [], argv
     errors = [line for line in proc.stderr.splitlines() if ": error: " in line]
-    assert len(errors) == len(calls) - 3  # one line per bad call
+    assert len(errors) == sum("--help" not in argv for argv in calls)  # one line per bad call

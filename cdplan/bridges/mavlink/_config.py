@@ -216,7 +216,7 @@ class MockConfig:
     traffic: str = "local"
     """How obstacles are published: local, global (own system ids) or adsb (relayed)."""
     vehicle_visible: bool = False
-    """Obstacles see and avoid our vehicle (default: invisible, as in training)."""
+    """Obstacles see and avoid our vehicle (false: it is invisible to them, as in training)."""
     vehicle_radius_m: float = 0.3
     """Our vehicle's radius, for the true separation (m)."""
     crowd_start: str = "airborne"

@@ -43,17 +43,19 @@ class Window:
 
 @dataclass(frozen=True, kw_only=True)
 class FaultConfig:
-    """``loss_pct``: each packet (both directions) is dropped with this probability (%).
-    ``latency_s``: every outgoing packet is delayed by this much (one way).
-    ``heartbeat_dropout``: no HEARTBEAT from the vehicle inside the window.
-    ``position_dropout``: no LOCAL/GLOBAL position of the vehicle inside the window (heartbeats
-    continue: the "stale position" case). ``seed`` seeds the loss draws."""
+    """Faults the mock injects; windows count from the moment the vehicle is airborne."""
 
     loss_pct: float = 0.0
+    """Drop this percentage of packets, in both directions (%)."""
     latency_s: float = 0.0
+    """Delay every outgoing packet by this much, one way (s)."""
     heartbeat_dropout: Window | None = None
+    """Send no vehicle HEARTBEAT inside this window."""
     position_dropout: Window | None = None
+    """Send no vehicle LOCAL/GLOBAL position inside this window (heartbeats go on: the stale
+    position case)."""
     seed: int = 0
+    """Seed of the packet-loss draws."""
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.loss_pct <= 100.0):

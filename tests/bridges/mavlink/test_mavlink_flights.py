@@ -164,7 +164,7 @@ def test_bridge_cli_errors_are_clear():
     p = cdplan("mavlink", "--connection", "udpin:0.0.0.0:14540", "--goal", "0,4")
     assert p.returncode == 2 and "not loopback" in p.stderr
     p = cdplan("mavlink", "--goal", "0,4", "--dt", "0.001")
-    assert p.returncode == 2 and "dt: expected 1/50 s" in p.stderr
+    assert p.returncode == 2 and "dt (--dt): expected 1/50 s" in p.stderr
     p = cdplan("mavlink", "--goal", "0,4", "--dt", "0.1")
     assert p.returncode == 2 and "dt (--dt): expected the model's dt 0.25 s" in p.stderr
     p = cdplan("mavlink", "--goal", "0,4", "--planner", "missing.onnx")
