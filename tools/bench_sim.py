@@ -12,12 +12,12 @@ call is timed separately. The run is ``cdplan sim --policy orca --scenario circl
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
 
 import numpy as np
 
+from cdplan.files import atomic_write_json
 from cdplan.sim import CrowdNavEnv, ORCAPolicy, make_cases, run_episodes, summarize
 
 
@@ -100,8 +100,7 @@ def main() -> None:
         f"nav time {rn['nav_time']:.2f} s"
     )
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(out, f, indent=2)
+        atomic_write_json(args.json, out)
 
 
 if __name__ == "__main__":

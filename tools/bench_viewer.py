@@ -27,7 +27,6 @@ import argparse
 import asyncio
 import contextlib
 import io
-import json
 import platform
 import threading
 import time
@@ -36,6 +35,7 @@ import numpy as np
 import viser
 import websockets
 
+from cdplan.files import atomic_write_json
 from cdplan.sim import installed_planners
 from cdplan.viz import CaseSpec, SceneView, live_model
 from cdplan.viz._app import ViewerApp
@@ -226,8 +226,7 @@ def main() -> None:
         f"{platform.python_version()}, viser {viser.__version__}"
     )
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(res, fh, indent=2)
+        atomic_write_json(args.json, res)
 
 
 if __name__ == "__main__":

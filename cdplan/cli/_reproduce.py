@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ._checks import check_min
+
 #: Kept here as plain data so ``cdplan --help`` imports nothing heavy (tests check the sync).
 PROTOCOL_NAMES = ("table1", "table2", "table3", "table4", "table5", "fig4", "fig5")
 
@@ -110,16 +112,14 @@ def run(args: argparse.Namespace) -> int:
     sizes = None if args.sizes is None else _int_list(args.sizes, "--sizes")
     if sizes is not None and 0 in sizes:
         raise ValueError(f"--sizes: expected sizes >= 1, got {args.sizes!r}")
-    if args.cases is not None and args.cases < 1:
-        raise ValueError(f"--cases: expected >= 1, got {args.cases}")
-    if args.jobs is not None and args.jobs < 1:
-        raise ValueError(f"--jobs: expected >= 1, got {args.jobs}")
-    if args.test_seed < 0:
-        raise ValueError(f"--test-seed: expected >= 0, got {args.test_seed}")
-    if args.case < 0:
-        raise ValueError(f"--case: expected >= 0, got {args.case}")
-    if args.bootstrap < 1:
-        raise ValueError(f"--bootstrap: expected >= 1, got {args.bootstrap}")
+    for value, minimum, flag in (
+        (args.cases, 1, "--cases"),
+        (args.jobs, 1, "--jobs"),
+        (args.test_seed, 0, "--test-seed"),
+        (args.case, 0, "--case"),
+        (args.bootstrap, 1, "--bootstrap"),
+    ):
+        check_min(value, minimum, flag=flag)
 
     from rich.console import Console
 

@@ -27,6 +27,16 @@ _ROW_TITLE = {
 }
 
 
+def _md_row(cells: list[str]) -> str:
+    """One markdown table row."""
+    return "| " + " | ".join(cells) + " |"
+
+
+def _md_head(head: list[str]) -> list[str]:
+    """The head row and the separator of a markdown table."""
+    return [_md_row(head), "|" + "---|" * len(head)]
+
+
 def paper_numbers(name: str) -> dict[str, Any] | None:
     """The paper's numbers for protocol ``name`` keyed like our result rows (JSON-ready)."""
     if name == "table1":
@@ -93,7 +103,7 @@ def _comparison(result: dict[str, Any]) -> list[str]:
     head = [_ROW_TITLE.get(name, "set")]
     for title, _, _ in _COLS:
         head += [f"{title} ours", f"{title} paper"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = _md_head(head)
     for row in result["rows"]:
         cells = [_label(name, row)]
         prow = pn.get(row)
@@ -104,7 +114,7 @@ def _comparison(result: dict[str, Any]) -> list[str]:
                 if prow is None
                 else f"{_f(prow['noncausal'][key], spec)}/{_f(prow['causal'][key], spec)}"
             )
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append(_md_row(cells))
     return lines
 
 
@@ -121,14 +131,13 @@ def _intervals(result: dict[str, Any]) -> list[str]:
         "Reward",
         "interval",
     ]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = _md_head(head)
     for g, rows in res.items():
         for row in result["rows"]:
             r = rows[row]
             m, ci = r["mean"], r["ci95"]
             lines.append(
-                "| "
-                + " | ".join(
+                _md_row(
                     [
                         g,
                         _label(name, row),
@@ -140,7 +149,6 @@ def _intervals(result: dict[str, Any]) -> list[str]:
                         "seeds (t)" if len(r["seeds"]) > 1 else "cases (bootstrap)",
                     ]
                 )
-                + " |"
             )
     return lines
 
@@ -187,7 +195,7 @@ def _table2(result: dict[str, Any]) -> list[str]:
         "Levene p paper",
         "t-test p paper",
     ]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = _md_head(head)
     for key, title in names.items():
         s = st.get(key)
         p = pn[key]
@@ -200,8 +208,7 @@ def _table2(result: dict[str, Any]) -> list[str]:
                 f"{_f(s['p'], '.3g')} ({s['t_test']})",
             ]
         lines.append(
-            "| "
-            + " | ".join(
+            _md_row(
                 [
                     title,
                     *ours,
@@ -210,7 +217,6 @@ def _table2(result: dict[str, Any]) -> list[str]:
                     f"{p['t_p']:.4g}",
                 ]
             )
-            + " |"
         )
     lines += [
         "",

@@ -11,22 +11,24 @@ from cdplan.eval.reproduce import run_protocol
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
+def _run(name, **kwargs):
+    """``run_protocol`` in one process, quiet, without an episode cache unless one is given."""
+    quiet = {"jobs": 1, "cache_dir": "", "progress": False, "log": lambda message: None}
+    return run_protocol(name, **{**quiet, **kwargs})
+
+
 def _models(planner_files):
     return [f"nc={planner_files['noncausal']}", f"c={planner_files['causal']}"]
 
 
 def test_table2_writes_json_markdown_episodes(tmp_path, planner_files):
     out = tmp_path / "t2"
-    res = run_protocol(
+    res = _run(
         "table2",
         models=_models(planner_files),
         sizes=[2, 3],
         out=out,
-        jobs=1,
-        cache_dir="",
         n_resamples=100,
-        progress=False,
-        log=lambda m: None,
     )
     assert json.loads((out / "table2.json").read_text())["protocol"] == "table2"
     assert [g for g in res["results"]] == ["nc", "c"]
@@ -41,17 +43,13 @@ def test_table2_writes_json_markdown_episodes(tmp_path, planner_files):
 
 
 def test_table5_unseen_row_is_the_mean_of_two_sets(tmp_path):
-    res = run_protocol(
+    res = _run(
         "table5",
         models=["orca"],
         baselines=["straight"],
         cases=3,
         out=tmp_path,
-        jobs=1,
-        cache_dir="",
         n_resamples=50,
-        progress=False,
-        log=lambda m: None,
     )
     r = res["results"]["orca"]
     assert list(res["results"]) == ["orca", "straight"]
@@ -63,14 +61,10 @@ def test_table5_unseen_row_is_the_mean_of_two_sets(tmp_path):
 
 
 def test_fig4_writes_a_png(tmp_path):
-    res = run_protocol(
+    res = _run(
         "fig4",
         models=["orca", "straight"],
         out=tmp_path,
-        jobs=1,
-        cache_dir="",
-        progress=False,
-        log=lambda m: None,
     )
     assert (tmp_path / "fig4.png").read_bytes()[:8] == PNG
     t = res["trajectories"]["orca"]["10"]
@@ -113,17 +107,14 @@ def test_fig5_plot(tmp_path):
 
 
 def test_several_training_seeds_give_the_t_interval(tmp_path, runs_dir):
-    res = run_protocol(
+    res = _run(
         "table1",
         seeds=[0, 1],
         runs_dir=runs_dir,
         sizes=[2],
         out=tmp_path,
-        jobs=1,
         cache_dir=tmp_path / "cache",
         n_resamples=50,
-        progress=False,
-        log=lambda m: None,
     )
     assert list(res["results"]) == ["noncausal", "causal"]
     cell = res["results"]["causal"]["2"]

@@ -77,6 +77,14 @@ class _Schedule:
         return True
 
 
+def _command_params(msg: Any) -> tuple[float, ...]:
+    """param1..param7 of a COMMAND_LONG; a COMMAND_INT carries x, y (degE7) and z as 5..7."""
+    head = (msg.param1, msg.param2, msg.param3, msg.param4)
+    if msg.get_type() == "COMMAND_INT":
+        return (*head, msg.x * 1e-7, msg.y * 1e-7, msg.z)
+    return (*head, msg.param5, msg.param6, msg.param7)
+
+
 class MockAutopilot:
     """Run with :meth:`run` (blocks until ``stop`` is set, ``duration_s`` passes or Ctrl-C)."""
 
@@ -283,28 +291,8 @@ class MockAutopilot:
                     self.rejected_signatures += 1
                 continue
             self.vehicle.now = self.now()
-            if mtype == "COMMAND_LONG" and msg.target_system in (0, 1):
-                params = (
-                    msg.param1,
-                    msg.param2,
-                    msg.param3,
-                    msg.param4,
-                    msg.param5,
-                    msg.param6,
-                    msg.param7,
-                )
-                self._command(msg, int(msg.command), params)
-            elif mtype == "COMMAND_INT" and msg.target_system in (0, 1):
-                params = (
-                    msg.param1,
-                    msg.param2,
-                    msg.param3,
-                    msg.param4,
-                    msg.x * 1e-7,
-                    msg.y * 1e-7,
-                    msg.z,
-                )
-                self._command(msg, int(msg.command), params)
+            if mtype in ("COMMAND_LONG", "COMMAND_INT") and msg.target_system in (0, 1):
+                self._command(msg, int(msg.command), _command_params(msg))
             elif mtype == "SET_POSITION_TARGET_LOCAL_NED" and msg.target_system in (0, 1):
                 self._setpoint(msg)
 
