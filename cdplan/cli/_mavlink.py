@@ -198,6 +198,7 @@ def bridge_config(args: argparse.Namespace) -> tuple[Any, str | None]:
         )
     key_text = given.get("signing_key")
     start, goal = (0.0, 0.0), (0.0, 4.0)
+    base: dict[str, Any] = {}
     if args.mock is not None:  # the mock's scenario: home = its robot start, goal = its goal
         from cdplan.bridges.mavlink import MockConfig, scenario_case
 
@@ -209,9 +210,11 @@ def bridge_config(args: argparse.Namespace) -> tuple[Any, str | None]:
         )
         case = scenario_case(mock)
         start, goal = tuple(case.robot_start), tuple(case.robot_goal)
+        if args.scenario == "long-route":  # the simulator's rule: 25 s + 1.5 L / v_pref
+            base["time_limit_s"] = 25.0 + 1.5 * args.route_length / given.get("v_pref", 1.0)
     config = options.build(
         args,
-        base={"goal_world": goal, "start_world": start},
+        base={"goal_world": goal, "start_world": start, **base},
         connection=connection,
         flavor=flavor,
         signing_key=signing_key(key_text),

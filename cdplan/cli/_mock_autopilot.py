@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from .._scenarios import SCENARIOS
 from ._dataclass_args import DataclassOptions, arg_type
 
 _EPILOG = """\
@@ -63,7 +64,7 @@ def _options() -> tuple[DataclassOptions[Any], DataclassOptions[Any]]:
         },
         options={
             "flavor": {"choices": FLAVORS},
-            "scenario": {"choices": ("circle-crossing", "square-crossing")},
+            "scenario": {"choices": SCENARIOS},
             "traffic": {"choices": TRAFFIC_KINDS},
             "crowd_start": {"choices": CROWD_START},
             "signing_key": SIGNING_KEY_OPTION,
