@@ -20,8 +20,7 @@ import threading
 import viser
 
 from cdplan.runtime import bundled_model_path
-from cdplan.viz import CaseSpec
-from cdplan.viz._app import ViewerApp
+from cdplan.viz import CaseSpec, ViewerApp
 
 PLANNERS = ["cd-lstm-rl", "lstm-rl"]  # causal first (red), non-causal as the ghost (blue)
 

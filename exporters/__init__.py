@@ -13,9 +13,11 @@ from ._parity import compare as compare
 from ._parity import onnx_runner as onnx_runner
 from ._parity import torch_runner as torch_runner
 from ._parity import verify_parity as verify_parity
+from ._pipeline import export_run as export_run
 from ._quantize import quantize_int8 as quantize_int8
 from ._samples import Sample as Sample
 from ._samples import pack as pack
 from ._samples import random_samples as random_samples
 from ._samples import sim_samples as sim_samples
+from ._speed import latency_scene as latency_scene
 from ._speed import step_latency_ms as step_latency_ms

@@ -14,7 +14,7 @@ import warnings
 from collections.abc import Mapping
 from typing import Any
 
-from cdplan._version import __version__
+from cdplan import __version__
 from cdplan.files import atomic_write, sha256_file
 from cdplan.runtime import (
     ARENA_GOAL_DISTANCE_M,

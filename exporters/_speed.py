@@ -10,7 +10,7 @@ import numpy as np
 from cdplan.runtime import Observation, Planner
 
 
-def scene(n_obstacles: int, *, seed: int = 0) -> Observation:
+def latency_scene(n_obstacles: int, *, seed: int = 0) -> Observation:
     """A circle-crossing-like tick: robot at (0, -4) heading to (0, 4), n obstacles around."""
     rng = np.random.default_rng(seed)
     ang = rng.uniform(0.0, 2.0 * np.pi, n_obstacles)
@@ -29,7 +29,7 @@ def step_latency_ms(
 ) -> tuple[float, float]:
     """(median, p99) milliseconds of ``Planner.step`` on one thread, after a warm-up."""
     planner = model if isinstance(model, Planner) else Planner.load(model, threads=1)
-    obs = scene(n_obstacles)
+    obs = latency_scene(n_obstacles)
     for _ in range(min(50, repeats)):
         planner.step(obs)
     times = np.empty(repeats)

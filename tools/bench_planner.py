@@ -194,14 +194,14 @@ def compare_runtimes(
 ) -> list[dict]:
     """``Planner.step`` of this runtime vs revision ``rev``'s on the same graph (see --help)."""
     from cdplan.runtime import Planner
-    from exporters._speed import scene
+    from exporters import latency_scene
 
     with tempfile.TemporaryDirectory() as tmp:
         old_rt = runtime_at_revision(rev, Path(tmp))
         new, old = Planner.load(model, threads=1), old_rt.Planner.load(model, threads=1)
         out = []
         for n in n_values:
-            o = scene(n, seed=n)
+            o = latency_scene(n, seed=n)
             # each runtime gets its own validated Observation (the classes differ)
             o_old = old_rt.Observation.create(
                 robot_pos=o.robot_pos,
@@ -273,8 +273,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from cdplan.runtime import Planner, bundled_model_path
     from cdplan.train import DecisionModule, load_decision_module
-    from exporters import export_onnx
-    from exporters._speed import scene
+    from exporters import export_onnx, latency_scene
 
     torch.set_num_threads(1)
     torch.set_num_interop_threads(1)
@@ -309,7 +308,7 @@ def main(argv: list[str] | None = None) -> int:
     print(header)
     print("-" * len(header))
     for n in N_OBSTACLES:
-        obs = scene(n, seed=n)
+        obs = latency_scene(n, seed=n)
         t_base = None
         if baseline is None:
             t_plan = _times(lambda obs=obs: planner.step(obs), args.repeats)
@@ -356,7 +355,7 @@ def main(argv: list[str] | None = None) -> int:
     print("\nstep_batch throughput at n = 10 (one session.run per call)")
     batch_rows = []
     for b in BATCHES:
-        obs = [scene(10, seed=100 + i) for i in range(b)]
+        obs = [latency_scene(10, seed=100 + i) for i in range(b)]
         planner.reset()
         t = _times(
             lambda obs=obs: planner.step_batch(obs),

@@ -37,9 +37,7 @@ import viser
 import websockets
 
 from cdplan.sim import installed_planners
-from cdplan.viz import CaseSpec, SceneView, live_model
-from cdplan.viz._app import ViewerApp
-from cdplan.viz._recording import free_port
+from cdplan.viz import CaseSpec, SceneView, ViewerApp, free_port, live_model
 
 
 def _server() -> viser.ViserServer:

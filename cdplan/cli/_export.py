@@ -126,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
 
         stage("importing torch and the exporter")
 
-        from exporters._pipeline import export_run
+        from exporters import export_run
 
         report = export_run(
             args.source,

@@ -296,16 +296,18 @@ def run(args: argparse.Namespace) -> int:
     import sys
     from typing import Any
 
-    from cdplan.bridges.mavlink import BridgeConfig, MavlinkBridge, load_planner
-    from cdplan.bridges.mavlink._connection import (
+    from cdplan.bridges.mavlink import (
         DEFAULT_CONNECTIONS,
+        BridgeConfig,
+        MavlinkBridge,
+        MockProcess,
         bound_port,
+        load_planner,
         load_signing_key,
         open_link,
         parse_connection,
+        write_report_json,
     )
-    from cdplan.bridges.mavlink._mock_process import MockProcess
-    from cdplan.bridges.mavlink._report import write_report_json
 
     if args.mock is None and args.goal is None:
         raise ValueError("--goal: required unless --mock is given (X,Y in the planner frame)")
@@ -355,7 +357,7 @@ def run(args: argparse.Namespace) -> int:
     )
     planner, label = load_planner(args.planner, dt=args.dt)
 
-    from cdplan.bridges.mavlink._progress import ProgressPrinter
+    from cdplan.bridges.mavlink import ProgressPrinter
 
     def err(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
@@ -368,7 +370,7 @@ def run(args: argparse.Namespace) -> int:
 
     view = None
     if args.view:
-        from cdplan.viz._flight import FlightView
+        from cdplan.viz import FlightView
 
         view = FlightView.serve(
             port=args.view_port, name=label, radius=args.radius, v_pref=args.v_pref, dt=args.dt

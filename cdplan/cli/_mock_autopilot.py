@@ -192,8 +192,13 @@ def run(args: argparse.Namespace) -> int:
     import signal
     import sys
 
-    from cdplan.bridges.mavlink import FaultConfig, MockAutopilot, MockConfig, Window
-    from cdplan.bridges.mavlink._connection import load_signing_key
+    from cdplan.bridges.mavlink import (
+        FaultConfig,
+        MockAutopilot,
+        MockConfig,
+        Window,
+        load_signing_key,
+    )
 
     faults = FaultConfig(
         loss_pct=args.loss,

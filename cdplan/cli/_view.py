@@ -131,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--duration: expected >= 0 s, got {args.duration}")
 
     if args.play:
-        from ..viz._recording import serve_recording
+        from ..viz import serve_recording
 
         httpd, url = serve_recording(args.play, host=args.host, port=args.port)
         print(f"cdplan view: playing {args.play} at {url}", flush=True)
@@ -141,8 +141,7 @@ def run(args: argparse.Namespace) -> int:
             httpd.shutdown()
         return 0
 
-    from ..viz import CaseSpec, live_model
-    from ..viz._recording import load_episode, record_viser
+    from ..viz import CaseSpec, live_model, load_episode, record_viser
 
     spec = CaseSpec(
         scenario=args.scenario,
@@ -172,11 +171,11 @@ def run(args: argparse.Namespace) -> int:
 
     import viser
 
-    from ..viz import ViewerModel
-    from ..viz._app import SPEEDS, ViewerApp
+    from ..viz import PLAYBACK_SPEEDS, ViewerApp, ViewerModel
 
-    if not SPEEDS[0] <= args.speed <= SPEEDS[1]:
-        raise ValueError(f"--speed: expected {SPEEDS[0]}..{SPEEDS[1]}, got {args.speed}")
+    lo, hi = PLAYBACK_SPEEDS
+    if not lo <= args.speed <= hi:
+        raise ValueError(f"--speed: expected {lo}..{hi}, got {args.speed}")
     # Build the episode first: a bad case or planner fails before anything is served.
     if args.load:
         model = ViewerModel(load_episode(args.load))

@@ -82,7 +82,7 @@ def run_dirs(runs_dir: str | Path, family: str, seeds: Sequence[int]) -> list[Ru
 
 def export(run: RunDir, log: Callable[[str], None] = print) -> None:
     """Export ``run``'s model.pt to model.onnx (verified parity); ValueError when it fails."""
-    from exporters._pipeline import export_run
+    from exporters import export_run
 
     log(f"exporting {run.path} -> {run.onnx}")
     report = export_run(run.path, run.onnx)

@@ -1,6 +1,8 @@
 """The runtime layer: numpy + onnxruntime only. Nothing here imports the simulator or torch."""
 
 from ._actions import N_ACTIONS as N_ACTIONS
+from ._actions import N_HEADINGS as N_HEADINGS
+from ._actions import N_SPEEDS as N_SPEEDS
 from ._actions import action_set as action_set
 from ._actions import unit_action_set as unit_action_set
 from ._command import Command as Command

@@ -32,9 +32,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..runtime import DEFAULT_REWARD
-from ..runtime._actions import N_ACTIONS, action_set
-from ..runtime._observation import Observation
+from ..runtime import DEFAULT_REWARD, N_ACTIONS, Observation, action_set
 from .cases import Case, SpawnConfig, check_obstacles, check_scenario, sample_case
 from .crowd import ObstacleCrowd
 

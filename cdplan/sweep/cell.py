@@ -2,7 +2,7 @@
 
 A cell's run folder ``OUT/runs/<cell id>/`` holds the training run (``log.csv``,
 ``checkpoint.pt``, ``model.pt``, ``summary.json``: :func:`cdplan.train.train`), the exported
-graph ``model.onnx`` (:func:`exporters._pipeline.export_run`, what ``cdplan export`` runs) and
+graph ``model.onnx`` (:func:`exporters.export_run`, what ``cdplan export`` runs) and
 ``result.json`` (the evaluation through ``cdplan.runtime``, :func:`cdplan.eval.evaluate.evaluate`),
 written atomically last: a folder with ``result.json`` is a finished cell. A cell that raises
 leaves ``error.txt`` (the traceback) instead.
@@ -87,7 +87,7 @@ def _train(task: CellTask) -> dict[str, Any]:
 def _export(task: CellTask) -> dict[str, Any]:
     import torch
 
-    from exporters._pipeline import export_run
+    from exporters import export_run
 
     out = task.run_dir / MODEL_ONNX_NAME
     threads = torch.get_num_threads()

@@ -34,7 +34,8 @@ NO_COMPARE = "none"
 #: Labels of the playback button group (one GUI row).
 PLAYBACK_BUTTONS = ("Play", "Pause", "Step", "Reset")
 MAX_GUI_OBSTACLES = 50
-SPEEDS = (0.25, 8.0)
+#: Playback speed range, in multiples of real time (``--speed``, the GUI slider).
+PLAYBACK_SPEEDS = (0.25, 8.0)
 
 
 def _fmt_metrics(name: str, m: TrackMetrics, ghost: bool) -> str:
@@ -66,8 +67,9 @@ class ViewerApp:
         record_path: str = "episode.viser",
         style: SceneStyle | None = None,
     ) -> None:
-        if not SPEEDS[0] <= float(speed) <= SPEEDS[1]:
-            raise ValueError(f"speed: expected a value in [{SPEEDS[0]}, {SPEEDS[1]}], got {speed}")
+        lo, hi = PLAYBACK_SPEEDS
+        if not lo <= float(speed) <= hi:
+            raise ValueError(f"speed: expected a value in [{lo}, {hi}], got {speed}")
         if model is None and not planners:
             raise ValueError("planners: expected one or two planner names, got none")
         self.server = server
@@ -92,8 +94,8 @@ class ViewerApp:
             g["controls"] = gui.add_button_group("Playback", PLAYBACK_BUTTONS)
             g["speed"] = gui.add_slider(
                 "Speed",
-                min=SPEEDS[0],
-                max=SPEEDS[1],
+                min=PLAYBACK_SPEEDS[0],
+                max=PLAYBACK_SPEEDS[1],
                 step=0.25,
                 initial_value=self.speed,
                 hint="1 = simulated real time",

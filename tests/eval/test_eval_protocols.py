@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cdplan.cli._reproduce import PROTOCOL_NAMES
+from cdplan.cli import build_parser
 from cdplan.eval import paper
 from cdplan.eval.protocols import ATTACKS, PROTOCOLS, get_protocol
 from cdplan.eval.runs import prepare, run_dirs
@@ -13,7 +13,9 @@ from cdplan.eval.testsets import parse_attack, parse_obstacles, sets_for
 
 
 def test_protocol_names_match_the_cli():
-    assert tuple(PROTOCOLS) == PROTOCOL_NAMES
+    reproduce = build_parser()._subparsers._group_actions[0].choices["reproduce"]
+    (protocol,) = [a for a in reproduce._actions if a.dest == "protocol"]
+    assert tuple(protocol.choices) == tuple(PROTOCOLS)
     with pytest.raises(ValueError, match="protocol: expected one of"):
         get_protocol("table9")
 

@@ -27,12 +27,19 @@ def test_every_config_field_is_a_generated_option():
     assert list(actions["preset"].choices) == list(PRESETS)
 
 
-def test_unset_options_take_the_preset_value_and_given_ones_override():
-    from cdplan.cli._train import _options
+def test_unset_options_take_the_preset_value_and_given_ones_override(tmp_path, monkeypatch):
+    # The config ``cdplan train`` hands to cdplan.train.train; the stand-in stops before training.
+    class Handed(Exception):
+        pass
 
-    args = _train_parser().parse_args(["--out", "r", "--preset", "smoke", "--rl-episodes", "5"])
-    cfg = _options().build(args, base=PRESETS[args.preset])
-    assert cfg == TrainConfig(**{**PRESETS["smoke"], "rl_episodes": 5})
+    def fake_train(cfg, out, *, resume, progress):
+        raise Handed(cfg)
+
+    monkeypatch.setattr("cdplan.train.train", fake_train)
+    argv = ["train", "--out", str(tmp_path / "r"), "--preset", "smoke", "--rl-episodes", "5"]
+    with pytest.raises(Handed) as handed:
+        main(argv)
+    assert handed.value.args == (TrainConfig(**{**PRESETS["smoke"], "rl_episodes": 5}),)
 
 
 def test_help_explains_the_options(capsys):

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from cdplan.runtime import STATE_VARIANTS
-from cdplan.runtime._actions import N_HEADINGS, N_SPEEDS, unit_action_set
+from cdplan.runtime import N_HEADINGS, N_SPEEDS, STATE_VARIANTS, unit_action_set
 from cdplan.train import DecisionModule
 from cdplan.train.backbones import BACKBONES
 

@@ -6,7 +6,7 @@ import pytest
 import torch
 from decision_reference import lookahead
 
-from cdplan.runtime._spec import STATE_VARIANTS
+from cdplan.runtime import STATE_VARIANTS
 from cdplan.train import DecisionModule
 from cdplan.train.backbones import BACKBONES, LSTMEncoder
 

@@ -11,7 +11,9 @@ from ._bridge import BridgeAbort as BridgeAbort
 from ._bridge import MavlinkBridge as MavlinkBridge
 from ._config import BridgeConfig as BridgeConfig
 from ._config import MockConfig as MockConfig
+from ._connection import DEFAULT_CONNECTIONS as DEFAULT_CONNECTIONS
 from ._connection import bound_port as bound_port
+from ._connection import key_from_passphrase as key_from_passphrase
 from ._connection import load_signing_key as load_signing_key
 from ._connection import open_link as open_link
 from ._connection import parse_connection as parse_connection
@@ -26,6 +28,7 @@ from ._mock_process import MockProcess as MockProcess
 from ._planners import load_planner as load_planner
 from ._progress import ProgressPrinter as ProgressPrinter
 from ._report import FlightReport as FlightReport
+from ._report import write_report_json as write_report_json
 from ._transport import MavlinkTransport as MavlinkTransport
 from ._transport import Transport as Transport
 from ._vehicle import MessageRouter as MessageRouter
