@@ -1,13 +1,33 @@
-"""Habits of the source tree, checked by scanning it: no cross-package private imports."""
+"""Habits of the source tree, checked by scanning it: no cross-package private imports; no
+citation of a document the repository does not hold and no vague name for the machine."""
 
 from __future__ import annotations
 
 import ast
+import os
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 #: Top-level folders whose Python files are scanned.
 SOURCE_DIRS = ("cdplan", "exporters", "tools", "examples", "tests")
+#: Text the repository's code and docs must not contain (case-insensitive), with the reason. Split
+#: so that this file does not contain them itself.
+FORBIDDEN_TEXT = {
+    "DESIGN" + ".md": "a design-notes file outside the repository: cite the docs/ page instead",
+    "this " + "box": "vague: name the machine (e.g. 'the shared 2-core test machine')",
+}
+#: Folders never scanned for text: environments, caches, run outputs.
+SKIPPED_DIRS = {
+    ".git",
+    ".venv",
+    ".venv-base",
+    "runs",
+    "__pycache__",
+    ".pytest_cache",
+    ".ruff_cache",
+}
+#: Text files scanned: code, docs, configuration (and .ci/run, which has no suffix).
+TEXT_SUFFIXES = {".py", ".md", ".toml", ".txt", ".cfg", ".ini", ".yml", ".yaml", ".sh", ".cpp"}
 #: The project's import packages: private imports from elsewhere (argparse's) are not checked.
 PACKAGES = ("cdplan", "exporters")
 
@@ -116,4 +136,45 @@ def test_the_scan_sees_a_cross_package_private_import(tmp_path, monkeypatch):
     ]
     assert cross_package_private_imports(tests / "test_y.py") == [
         "tests/sim/test_y.py:2: cdplan.runtime._actions.N_SPEEDS"
+    ]
+
+
+def _text_files(root: Path) -> list[Path]:
+    files = []
+    for folder, dirs, names in os.walk(root):
+        dirs[:] = sorted(d for d in dirs if d not in SKIPPED_DIRS)  # never walk into a venv
+        here = Path(folder)
+        in_ci = here.relative_to(root).parts[:1] == (".ci",)
+        files += [here / n for n in sorted(names) if in_ci or Path(n).suffix in TEXT_SUFFIXES]
+    return files
+
+
+def forbidden_text(root: Path) -> list[str]:
+    """``file:line: text (reason)`` for each occurrence of a :data:`FORBIDDEN_TEXT` entry."""
+    found = []
+    for path in _text_files(root):
+        lines = path.read_text(encoding="utf-8", errors="replace").lower().splitlines()
+        for number, line in enumerate(lines, 1):
+            for text, reason in FORBIDDEN_TEXT.items():
+                if text.lower() in line:
+                    found.append(f"{path.relative_to(root)}:{number}: {text} ({reason})")
+    return found
+
+
+def test_no_citation_of_outside_documents_and_no_vague_machine():
+    found = forbidden_text(ROOT)
+    assert found == [], "\n".join(found)
+
+
+def test_the_text_scan_sees_code_docs_and_ci(tmp_path):
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "a.md").write_text("fine\nsee " + "DESIGN" + ".md section 3\n")
+    (tmp_path / ".ci").mkdir()
+    (tmp_path / ".ci" / "run").write_text("# on This " + "Box\n")
+    (tmp_path / ".venv").mkdir()
+    (tmp_path / ".venv" / "x.py").write_text("this " + "box\n")  # skipped
+    design, box = FORBIDDEN_TEXT
+    assert forbidden_text(tmp_path) == [
+        f".ci/run:1: {box} ({FORBIDDEN_TEXT[box]})",
+        f"docs/a.md:2: {design} ({FORBIDDEN_TEXT[design]})",
     ]

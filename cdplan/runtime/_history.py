@@ -1,9 +1,9 @@
 """History buffer shared by the runtime and the trainer (one implementation of the first-tick rule).
 
-**First-tick rule** (DESIGN.md section 3): right after :meth:`HistoryBuffer.reset`, missing past
-observations are filled by repeating the first observation seen, and missing past actions are zero
-velocities. The trainer builds its causal states with this same class, so training and deployment
-see identical history.
+**First-tick rule** (docs/runtime.md, History): right after :meth:`HistoryBuffer.reset`, missing
+past observations are filled by repeating the first observation seen, and missing past actions are
+zero velocities. The trainer builds its causal states with this same class, so training and
+deployment see identical history.
 """
 
 from __future__ import annotations

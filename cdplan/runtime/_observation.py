@@ -1,7 +1,7 @@
 """The observation contract: what ``Planner.step`` takes and what the simulator returns.
 
-One observation describes one tick of one robot (DESIGN.md section 3). World frame, metres,
-seconds, m/s.
+One observation describes one tick of one robot (docs/runtime.md, Input contract). World frame,
+metres, seconds, m/s.
 
 ==============  ===========  =======  ==================================================
 field           shape        dtype    meaning

@@ -1,4 +1,4 @@
-"""State specs: which history a model's value network consumes (DESIGN.md section 3).
+"""State specs: which history a model's value network consumes (docs/runtime.md, History).
 
 A spec lists *joint-state lags* (0 = S_t, 1 = S_{t-1}, 2 = S_{t-2}) and *action lags*
 (1 = v_{t-1}, 2 = v_{t-2}). **Lags are relative to the tick whose state is valued.** The value

@@ -1,7 +1,7 @@
 """``CrowdNavEnv``: CrowdNav's crowd simulator as a gymnasium environment.
 
-Mechanics (CrowdNav ``CrowdSim.step``, DESIGN.md section 4), one call of :meth:`CrowdNavEnv.step`
-with robot velocity ``v``:
+Mechanics (CrowdNav ``CrowdSim.step``; docs/simulator.md, Mechanics), one call of
+:meth:`CrowdNavEnv.step` with robot velocity ``v``:
 
 1. every obstacle plans its velocity from the pre-step state
    (:class:`~cdplan.sim.crowd.ObstacleCrowd`, CrowdNav's per-agent ORCA view);

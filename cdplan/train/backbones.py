@@ -3,7 +3,8 @@
 An encoder maps joint-state rows [R, N, 13] (see :mod:`cdplan.train.features`) and their mask
 [R, N] to a fixed-size encoding [R, H], in two steps: ``prepare`` (parameter-free: sorting,
 masking; [R, N, 14]) and ``encode`` (the trainable network). The trainer caches prepared inputs
-in its replay memory so an SGD step runs only the network. Backbones (DESIGN.md section 3):
+in its replay memory so an SGD step runs only the network. Backbones (docs/training.md, What is
+trained):
 
 * ``lstm-rl``: obstacles sorted by decreasing distance (closest last) into an LSTM, hidden 50.
 * ``crit-lstm``: the same LSTM, obstacles ordered by collision criticality

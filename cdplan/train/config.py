@@ -79,7 +79,9 @@ class TrainConfig:
     val_cases: int = _f(200, "periodic validation cases (split 'val', disjoint from test cases)")
     final_val_cases: int = _f(500, "validation cases of the final validation (summary.json)")
     checkpoint_every: int = _f(200, "write a checkpoint every this many RL episodes")
-    torch_threads: int = _f(1, "torch intra-op threads (this box has 2 shared cores)")
+    torch_threads: int = _f(
+        1, "torch intra-op threads (1 under load, 2 on an idle 2-core machine: docs/training.md)"
+    )
 
     def __post_init__(self) -> None:
         if self.backbone not in BACKBONES:

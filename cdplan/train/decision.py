@@ -1,8 +1,8 @@
 """The decision module: observation (+ history) -> q [B, 81], action, velocity.
 
-This exact module is what the exporter traces into the single ONNX graph (DESIGN.md section 3),
-so everything a deployed robot needs happens in :meth:`DecisionModule.forward`: pad row (n = 0
-legal), action velocities scaled by each row's ``v_pref``, constant-velocity propagation, the
+This exact module is what the exporter traces into the single ONNX graph (docs/runtime.md, Graph
+interface), so everything a deployed robot needs happens in :meth:`DecisionModule.forward`: pad row
+(n = 0 legal), action velocities scaled by each row's ``v_pref``, constant-velocity propagation, the
 look-ahead reward, the causal states of the predicted next tick, V, q and the argmax.
 
 **Where the lags come from** (lags are relative to the valued tick, see

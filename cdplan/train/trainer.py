@@ -86,7 +86,7 @@ def discounted_returns(rewards: list[float], dt: float, v_pref: float, gamma: fl
 
 
 def episode_metrics(results: list[EpisodeResult], dt: float, gamma: float) -> dict[str, Any]:
-    """Rates, nav time (mean over successes) and mean discounted reward (DESIGN.md section 4)."""
+    """Rates, nav time (mean over successes) and mean discounted reward (docs/simulator.md)."""
     from cdplan.sim import discounted_return, summarize
 
     records = [

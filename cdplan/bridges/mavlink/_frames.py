@@ -1,6 +1,6 @@
 """Frame conversions between MAVLink's NED and the planner's world frame (the only place they live).
 
-* **Planner world frame** (DESIGN.md section 3): 2D, right-handed, x = East, y = North, metres.
+* **Planner world frame** (docs/mavlink.md, Frames): 2D, right-handed, x = East, y = North, metres.
   The bridge anchors it on the vehicle's start: ``pos_world = start_world + (E, N) - start (E, N)``.
 * **Local NED** (MAVLink ``MAV_FRAME_LOCAL_NED``): x = North, y = East, z = Down, metres, origin at
   the autopilot's EKF origin. Altitude above the origin is ``-z``.

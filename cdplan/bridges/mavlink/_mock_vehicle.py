@@ -1,6 +1,6 @@
 """The mock autopilot's vehicle: PX4 / ArduPilot mode logic and first-order kinematics (no I/O).
 
-Conventions reproduced (DESIGN.md section 7):
+Conventions reproduced (docs/mavlink.md, Autopilot conventions):
 
 * **PX4**: OFFBOARD (main mode 6) is refused (``MAV_RESULT_TEMPORARILY_REJECTED``) unless a
   setpoint arrived within the last 0.5 s (the 2 Hz minimum stream); in OFFBOARD, no setpoint

@@ -1,7 +1,8 @@
 """MAVLink numbers the bridge and the mock agree on (autopilot conventions), as plain constants.
 
 Kept free of pymavlink so it can be read and tested without it. Values from the MAVLink common
-dialect, PX4's ``px4_custom_mode.h`` and ArduPilot Copter's ``mode.h`` (DESIGN.md section 7).
+dialect, PX4's ``px4_custom_mode.h`` and ArduPilot Copter's ``mode.h`` (docs/mavlink.md,
+Autopilot conventions).
 """
 
 from __future__ import annotations
