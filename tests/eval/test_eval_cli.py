@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 
 import pytest
 
@@ -86,7 +87,7 @@ def test_eval_json_keys_and_breakdown(tmp_path, planner_files):
     ],
 )
 def test_eval_cli_errors(argv, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match=re.escape(match)):
         _run(["eval", "orca", *argv])
 
 
@@ -105,12 +106,12 @@ def test_eval_cli_error_exit_code(capsys):
     ],
 )
 def test_reproduce_cli_errors(argv, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match=re.escape(match)):
         _run(["reproduce", *argv])
 
 
 def test_reproduce_missing_runs_lists_commands(tmp_path):
-    with pytest.raises(ValueError, match="training runs not available") as err:
+    with pytest.raises(ValueError, match=re.escape("training runs not available")) as err:
         _run(["reproduce", "table3", "--runs", str(tmp_path), "--seeds", "0"])
     assert "paper-lstm-rl-causal-s0" in str(err.value)
     assert "cdplan train --backbone lstm-rl --state causal" in str(err.value)

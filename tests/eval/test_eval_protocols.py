@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -16,7 +18,7 @@ def test_protocol_names_match_the_cli():
     reproduce = build_parser()._subparsers._group_actions[0].choices["reproduce"]
     (protocol,) = [a for a in reproduce._actions if a.dest == "protocol"]
     assert tuple(protocol.choices) == tuple(PROTOCOLS)
-    with pytest.raises(ValueError, match="protocol: expected one of"):
+    with pytest.raises(ValueError, match=re.escape("protocol: expected one of")):
         get_protocol("table9")
 
 
@@ -59,20 +61,20 @@ def test_parse_obstacles_and_attack():
     assert parse_obstacles("1-10") == [(1, 10)]
     assert parse_obstacles("1,2,3") == [1, 2, 3]
     assert parse_obstacles("5,1-4,6-13") == [5, (1, 4), (6, 13)]
-    with pytest.raises(ValueError, match="--obstacles: expected a count like 5"):
+    with pytest.raises(ValueError, match=re.escape("--obstacles: expected a count like 5")):
         parse_obstacles("1-x")
-    with pytest.raises(ValueError, match="--obstacles: expected a count like 5"):
+    with pytest.raises(ValueError, match=re.escape("--obstacles: expected a count like 5")):
         parse_obstacles("10-1")
-    with pytest.raises(ValueError, match="--obstacles: expected a count like 5"):
+    with pytest.raises(ValueError, match=re.escape("--obstacles: expected a count like 5")):
         parse_obstacles("1,,2")
-    with pytest.raises(ValueError, match="each obstacle set may appear once"):
+    with pytest.raises(ValueError, match=re.escape("each obstacle set may appear once")):
         parse_obstacles("3,3")
     a = parse_attack("10%,0.5")
     assert (a.p_d, a.delta) == (0.1, 0.5)
     assert parse_attack("0.4,1") == parse_attack("40%,1")
     assert parse_attack(None) is None and parse_attack("none") is None
     for bad in ("0.1", "1.5,0.5", "0.1,-1", "x,1", "0.1,0.5,2", "0.1,inf"):
-        with pytest.raises(ValueError, match="--attack: expected P,DELTA"):
+        with pytest.raises(ValueError, match=re.escape("--attack: expected P,DELTA")):
             parse_attack(bad)
 
 
@@ -106,9 +108,9 @@ def test_runs_convention_and_missing_runs(tmp_path):
         f"--obstacles-low 5 --obstacles-high 5 --out {t5.path}"
     )
     dirs[0].path.mkdir()  # a run in progress: never trained over
-    with pytest.raises(ValueError, match=r"exists without model\.pt") as err:
+    with pytest.raises(ValueError, match=re.escape("exists without model.pt")) as err:
         prepare(dirs)
     assert "--train-missing" in str(err.value)
     assert "cdplan export" in str(err.value)
-    with pytest.raises(ValueError, match=r"exists without model\.pt"):
+    with pytest.raises(ValueError, match=re.escape("exists without model.pt")):
         prepare(dirs, train_missing=True)

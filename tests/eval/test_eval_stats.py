@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -40,7 +41,7 @@ def test_bootstrap_degenerate_and_empty():
     assert bootstrap_ci(np.zeros(10), _mean) == (0.0, 0.0)
     assert bootstrap_ci(np.ones(1), _mean) == (1.0, 1.0)
     assert bootstrap_ci(np.zeros(0), _mean) is None
-    with pytest.raises(ValueError, match="confidence: expected a level in"):
+    with pytest.raises(ValueError, match=re.escape("confidence: expected a level in")):
         bootstrap_ci(np.ones(3), _mean, confidence=1.5)
 
 
@@ -87,7 +88,7 @@ def test_levene_ttest_picks_student_or_welch():
     r2 = levene_ttest(wide, b)
     assert r2["levene"]["p"] < 0.05 and r2["t_test"] == "welch"
     assert r2["p"] == r2["welch_p"]
-    with pytest.raises(ValueError, match="samples: expected two 1-d samples"):
+    with pytest.raises(ValueError, match=re.escape("samples: expected two 1-d samples")):
         levene_ttest([1.0], [1.0, 2.0])
 
 
@@ -98,5 +99,5 @@ def test_paired_difference():
     assert r["difference"] == pytest.approx(0.25) and r["n"] == 40
     assert 0.0 < r["ci95"][0] < 0.25 < r["ci95"][1]
     assert paired_difference([1, 0], [1, 0])["ci95"] == [0.0, 0.0]
-    with pytest.raises(ValueError, match="equal length"):
+    with pytest.raises(ValueError, match=re.escape("equal length")):
         paired_difference([1, 0], [1])

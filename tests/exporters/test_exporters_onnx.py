@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -168,15 +169,20 @@ def test_int8_keeps_the_bundled_planners_decisions_often(tmp_path):
 
 def test_export_errors(tmp_path):
     module = _module()
-    with pytest.raises(ValueError, match="opset: expected >= 17, got 13"):
+    with pytest.raises(ValueError, match=re.escape("opset: expected >= 17, got 13")):
         export_onnx(module, tmp_path / "x.onnx", opset=13)
-    with pytest.raises(ValueError, match="fixed_obstacles: expected None or an integer >= 1"):
+    with pytest.raises(
+        ValueError, match=re.escape("fixed_obstacles: expected None or an integer >= 1")
+    ):
         export_onnx(module, tmp_path / "x.onnx", fixed_obstacles=0)
-    with pytest.raises(ValueError, match=r"metadata: unknown keys \['colour'\]"):
+    with pytest.raises(ValueError, match=re.escape("metadata: unknown keys ['colour']")):
         export_onnx(module, tmp_path / "x.onnx", metadata={"colour": "red"})
-    with pytest.raises(ValueError, match="module: expected a cdplan decision module"):
+    with pytest.raises(ValueError, match=re.escape("module: expected a cdplan decision module")):
         export_onnx(torch.nn.Linear(2, 2), tmp_path / "x.onnx")
-    with pytest.raises(ValueError, match=r"src: .* has no 'cdplan\.spec' metadata"):
+    message = (
+        f"src: {str(tmp_path / 'plain.onnx')!r} has no 'cdplan.spec' metadata; not a planner graph"
+    )
+    with pytest.raises(ValueError, match=re.escape(message)):
         plain = onnx.helper.make_model(
             onnx.helper.make_graph(
                 [onnx.helper.make_node("Identity", ["a"], ["b"])],

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -11,55 +13,75 @@ from cdplan.runtime import ModelSpec, Observation, Planner, state_spec
 @pytest.mark.parametrize(
     ("field", "bad", "match"),
     [
-        ("robot_pos", [np.nan, 0.0], r"robot_pos: expected finite values"),
-        ("robot_vel", [0.0, 1.0, 2.0], r"robot_vel: expected shape \(2,\)"),
-        ("goal", "north", r"goal: expected 2 numbers"),
-        ("v_pref", -1.0, r"v_pref: expected a value >= 0"),
-        ("radius", np.inf, r"radius: expected a finite number"),
-        ("obstacles", np.zeros((3, 4)), r"obstacles: expected shape \(n, 5\)"),
-        ("obstacles", [[0, 1, 0, 0, -0.3]], r"obstacles: radius \(column 4\) must be >= 0"),
+        (
+            "robot_pos",
+            [np.nan, 0.0],
+            "robot_pos: expected finite values, got [nan, 0.0] (NaN or inf)",
+        ),
+        ("robot_vel", [0.0, 1.0, 2.0], "robot_vel: expected shape (2,), got (3,)"),
+        ("goal", "north", "goal: expected 2 numbers, got 'north'"),
+        ("v_pref", -1.0, "v_pref: expected a value >= 0, got -1.0"),
+        ("radius", np.inf, "radius: expected a finite number, got inf"),
+        (
+            "obstacles",
+            np.zeros((3, 4)),
+            "obstacles: expected shape (n, 5) (px, py, vx, vy, radius), got (3, 4)",
+        ),
+        (
+            "obstacles",
+            [[0, 1, 0, 0, -0.3]],
+            "obstacles: radius (column 4) must be >= 0, negative in rows [0]",
+        ),
     ],
 )
 def test_bad_observation_names_the_field(model_dir, field, bad, match):
     obs = {"robot_pos": [0, 0], "robot_vel": [0, 0], "goal": [0, 4], field: bad}
     planner = Planner.load(model_dir / "causal.onnx")
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match=re.escape(match)):
         planner.step(obs)
-    with pytest.raises(ValueError, match=r"observations\[1\]: " + match):
+    with pytest.raises(ValueError, match=re.escape("observations[1]: " + match)):
         planner.step_batch([{"robot_pos": [0, 0], "robot_vel": [0, 0], "goal": [1, 1]}, obs])
 
 
 def test_bad_step_arguments(model_dir):
     planner = Planner.load(model_dir / "causal.onnx")
-    with pytest.raises(ValueError, match="observation: expected an Observation or a mapping"):
+    with pytest.raises(
+        ValueError, match=re.escape("observation: expected an Observation or a mapping")
+    ):
         planner.step([0, 0, 0])
-    with pytest.raises(ValueError, match=r"observation: missing required keys \['goal'\]"):
+    with pytest.raises(ValueError, match=re.escape("observation: missing required keys ['goal']")):
         planner.step({"robot_pos": [0, 0], "robot_vel": [0, 0]})
-    with pytest.raises(ValueError, match="observations: expected a sequence of observations"):
+    with pytest.raises(
+        ValueError, match=re.escape("observations: expected a sequence of observations")
+    ):
         planner.step_batch(Observation.create(robot_pos=[0, 0], robot_vel=[0, 0], goal=[1, 0]))
-    with pytest.raises(ValueError, match="observations: expected at least one observation"):
+    with pytest.raises(
+        ValueError, match=re.escape("observations: expected at least one observation")
+    ):
         planner.step_batch([])
-    with pytest.raises(ValueError, match="threads: expected an integer >= 1, got 0"):
+    with pytest.raises(ValueError, match=re.escape("threads: expected an integer >= 1, got 0")):
         Planner.load(model_dir / "causal.onnx", threads=0)
-    with pytest.raises(ValueError, match=r"session: expected an onnxruntime\.InferenceSession"):
+    with pytest.raises(
+        ValueError, match=re.escape("session: expected an onnxruntime.InferenceSession")
+    ):
         Planner.from_session(object())
 
 
 def test_missing_and_corrupt_model_files(tmp_path):
-    with pytest.raises(FileNotFoundError, match="model: no such file"):
+    with pytest.raises(FileNotFoundError, match=re.escape("model: no such file")):
         Planner.load(tmp_path / "absent.onnx")
     junk = tmp_path / "junk.onnx"
     junk.write_bytes(b"this is not a protobuf")
-    with pytest.raises(ValueError, match="not a loadable ONNX file"):
+    with pytest.raises(ValueError, match=re.escape("not a loadable ONNX file")):
         Planner.load(junk)
 
 
 def test_bundled_name_errors():
-    with pytest.raises(FileNotFoundError, match="bundled names"):
+    with pytest.raises(FileNotFoundError, match=re.escape("bundled names")):
         Planner.load("no-such-planner")
     from cdplan.runtime import bundled_model_path
 
-    with pytest.raises(ValueError, match="model: expected a bundled name"):
+    with pytest.raises(ValueError, match=re.escape("model: expected a bundled name")):
         bundled_model_path("sarl")
 
 
@@ -85,7 +107,7 @@ def test_model_spec_round_trip():
         "obstacle_mask_lag1",
     )
     with pytest.raises(
-        ValueError, match="field 'fixed_obstacles' expected null or an integer >= 1"
+        ValueError, match=re.escape("field 'fixed_obstacles' expected null or an integer >= 1")
     ):
         ModelSpec(
             backbone="x",

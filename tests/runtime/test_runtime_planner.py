@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import onnxruntime as ort
 import pytest
@@ -134,10 +136,16 @@ def test_step_batch_robot_count_is_fixed_until_reset(model_dir, make_obs):
     planner = Planner.load(model_dir / "causal.onnx")
     rng = np.random.default_rng(7)
     planner.step_batch([make_obs(rng, 1), make_obs(rng, 2)])
-    with pytest.raises(ValueError, match=r"observations: expected 2 robots .* got 3"):
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            "observations: expected 2 robots (as in the first step_batch after reset()), got 3; "
+            "call reset() to change the count"
+        ),
+    ):
         planner.step_batch([make_obs(rng, 1)] * 3)
     planner.reset(robot=1)
-    with pytest.raises(ValueError, match=r"robot: expected an index in \[0, 2\)"):
+    with pytest.raises(ValueError, match=re.escape("robot: expected an index in [0, 2)")):
         planner.reset(robot=2)
     planner.reset()
     assert len(planner.step_batch([make_obs(rng, 1)] * 3)) == 3
@@ -151,7 +159,9 @@ def test_fixed_shape_model_matches_dynamic_and_refuses_too_many(model_dir, make_
     for n in (0, 3, 8):
         o = make_obs(rng, n)
         _same_decision(fixed.step(o, return_q=True), dynamic.step(o, return_q=True))
-    with pytest.raises(ValueError, match="fixed-shape export for at most 8 obstacles, got 9"):
+    with pytest.raises(
+        ValueError, match=re.escape("fixed-shape export for at most 8 obstacles, got 9")
+    ):
         fixed.step(make_obs(rng, 9))
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -71,9 +72,9 @@ def test_attack_displacement_uniform_and_seeded():
         return np.array(out)
 
     assert np.array_equal(seen(5), seen(5)) and not np.array_equal(seen(5), seen(6))
-    with pytest.raises(ValueError, match="p_d"):
+    with pytest.raises(ValueError, match=re.escape("p_d")):
         Attack(1.5, 0.5)
-    with pytest.raises(ValueError, match="delta"):
+    with pytest.raises(ValueError, match=re.escape("delta")):
         Attack(0.1, -1.0)
 
 
@@ -117,7 +118,7 @@ def test_run_episodes_straight_no_obstacles_and_attack():
     b = run_episodes(ORCAPolicy(), cases, attack=Attack(0.4, 1.0), progress=False)
     assert a == b
     assert summarize([])["success_rate"] is None
-    with pytest.raises(ValueError, match="time_step"):
+    with pytest.raises(ValueError, match=re.escape("time_step")):
         run_episodes(ORCAPolicy(), cases, env_kwargs={"time_step": 0.5}, progress=False)
     recs = run_episodes(
         ORCAPolicy(time_step=0.5), cases, env_kwargs={"time_step": 0.5}, progress=False
@@ -130,21 +131,21 @@ def test_observation_validation_via_runtime():
     obs, _ = env.reset(seed=0)
     as_observation(obs)
     bad = dict(obs, robot_pos=np.array([np.nan, 0.0], np.float32))
-    with pytest.raises(ValueError, match="robot_pos"):
+    with pytest.raises(ValueError, match=re.escape("robot_pos")):
         as_observation(bad)
     bad = dict(obs, goal=np.zeros(3, np.float32))
-    with pytest.raises(ValueError, match="goal"):
+    with pytest.raises(ValueError, match=re.escape("goal")):
         as_observation(bad)
     bad = dict(obs, obstacles=obs["obstacles"][:, :4])
-    with pytest.raises(ValueError, match="obstacles"):
+    with pytest.raises(ValueError, match=re.escape("obstacles")):
         as_observation(bad)
     o = obs["obstacles"].copy()
     o[1, 4] = -0.3
-    with pytest.raises(ValueError, match="radius"):
+    with pytest.raises(ValueError, match=re.escape("radius")):
         as_observation(dict(obs, obstacles=o))
-    with pytest.raises(ValueError, match="radius"):
+    with pytest.raises(ValueError, match=re.escape("radius")):
         as_observation(dict(obs, radius=np.array([-1.0], np.float32)))
-    with pytest.raises(ValueError, match="obstacle_mask"):
+    with pytest.raises(ValueError, match=re.escape("obstacle_mask")):
         as_observation(dict(obs, obstacle_mask=np.ones(2, np.int8)))
 
 

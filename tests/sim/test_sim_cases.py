@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 
 import numpy as np
 import pytest
@@ -75,11 +76,11 @@ def test_case_roundtrip_and_validation():
     assert case.origin == {"seed": 3, "split": "train", "index": 0}
     assert Case.from_dict(case.to_dict()) == case
     hash(case)
-    with pytest.raises(ValueError, match="obstacle_goals"):
+    with pytest.raises(ValueError, match=re.escape("obstacle_goals")):
         Case("circle-crossing", (0, 0), (0, 1), ((1.0, 1.0),), (), (0.3,), (1.0,))
-    with pytest.raises(ValueError, match="split"):
+    with pytest.raises(ValueError, match=re.escape("split")):
         make_cases("circle-crossing", 1, 5, "holdout", 0)
-    with pytest.raises(ValueError, match="scenario"):
+    with pytest.raises(ValueError, match=re.escape("scenario")):
         make_cases("corridor", 1, 5, "test", 0)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import gymnasium as gym
@@ -88,21 +89,21 @@ def test_velocity_is_capped_at_v_pref_and_discrete_actions():
 def test_bad_actions_and_options(case_factory):
     env = CrowdNavEnv()
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="action"):
+    with pytest.raises(ValueError, match=re.escape("action")):
         env.step(np.array([np.nan, 0.0]))
-    with pytest.raises(ValueError, match="action"):
+    with pytest.raises(ValueError, match=re.escape("action")):
         env.step(np.zeros(3))
     denv = CrowdNavEnv(action_mode="discrete")
     denv.reset(seed=0)
-    with pytest.raises(ValueError, match="action"):
+    with pytest.raises(ValueError, match=re.escape("action")):
         denv.step(81)
-    with pytest.raises(ValueError, match="scenario"):
+    with pytest.raises(ValueError, match=re.escape("scenario")):
         CrowdNavEnv(scenario="corridor")
-    with pytest.raises(ValueError, match="obstacles"):
+    with pytest.raises(ValueError, match=re.escape("obstacles")):
         CrowdNavEnv(obstacles=(5, 2))
-    with pytest.raises(ValueError, match="max_obstacles"):
+    with pytest.raises(ValueError, match=re.escape("max_obstacles")):
         CrowdNavEnv(obstacles=5, max_obstacles=3)
-    with pytest.raises(ValueError, match="case"):
+    with pytest.raises(ValueError, match=re.escape("case")):
         CrowdNavEnv(obstacles=1).reset(options={"case": case_factory(starts=[(2, 0), (-2, 0)])})
 
 
@@ -111,7 +112,7 @@ def test_step_after_end_raises(case_factory):
     env.reset(options={"case": case_factory(robot_start=(0, 3.9))})
     *_, term, _tr, info = env.step(np.zeros(2))
     assert term and info["outcome"] == "success"
-    with pytest.raises(RuntimeError, match="reset"):
+    with pytest.raises(RuntimeError, match=re.escape("reset")):
         env.step(np.zeros(2))
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pyrvo
 import pytest
@@ -136,7 +138,7 @@ def test_orca_policy_head_on_and_layouts():
     np.testing.assert_allclose(ORCAPolicy()(d), v, atol=1e-6)  # padded mapping: same command
     free = Observation.create(robot_pos=(0, -4), robot_vel=(0, 0), goal=(0, 4))
     np.testing.assert_allclose(ORCAPolicy()(free), [0, 1], atol=1e-6)
-    with pytest.raises(ValueError, match="safety_space"):
+    with pytest.raises(ValueError, match=re.escape("safety_space")):
         ORCAPolicy(safety_space=-1)
 
 
@@ -178,5 +180,5 @@ def test_policy_protocol_and_planner_adapter():
     pol.reset()
     assert fake.resets == 1
     np.testing.assert_allclose(pol({}), [0.1, 0.2])
-    with pytest.raises(ValueError, match="planner"):
+    with pytest.raises(ValueError, match=re.escape("planner")):
         PlannerPolicy(object())

@@ -7,6 +7,8 @@ C_{t+1} in every lag (lag 0 included), and V of both must be the same number.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import torch
@@ -122,5 +124,7 @@ def test_too_many_obstacles_for_the_padding_is_an_error():
     obs = Observation.create(
         robot_pos=(0, 0), robot_vel=(0, 0), goal=(0, 4), obstacles=np.zeros((5, 5))
     )
-    with pytest.raises(ValueError, match="expected at most max_obstacles = 4 rows, got 5"):
+    with pytest.raises(
+        ValueError, match=re.escape("expected at most max_obstacles = 4 rows, got 5")
+    ):
         causal_state(state_spec("causal"), obs, history_buffer(state_spec("causal")), 4)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -62,16 +63,18 @@ def test_history_names_follow_the_spec():
 def test_wrong_history_count_is_a_clear_error():
     m = DecisionModule(backbone="lstm-rl", state="v5")
     robot, obst, mask, _ = _inputs(m, 1, 2)
-    with pytest.raises(ValueError, match=r"history: state 'v5' expects 1 history tensors"):
+    with pytest.raises(
+        ValueError, match=re.escape("history: state 'v5' expects 1 history tensors")
+    ):
         m(robot, obst, mask)
 
 
 def test_bad_constructor_arguments():
-    with pytest.raises(ValueError, match="backbone: expected one of"):
+    with pytest.raises(ValueError, match=re.escape("backbone: expected one of")):
         DecisionModule(backbone="gru", state="causal")
-    with pytest.raises(ValueError, match="state: expected one of"):
+    with pytest.raises(ValueError, match=re.escape("state: expected one of")):
         DecisionModule(backbone="lstm-rl", state="v9")
-    with pytest.raises(ValueError, match="dt: expected a positive time step"):
+    with pytest.raises(ValueError, match=re.escape("dt: expected a positive time step")):
         DecisionModule(backbone="lstm-rl", state="causal", dt=0.0)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 
 import pytest
 import torch
@@ -66,9 +67,14 @@ def test_resume_after_a_kill_equals_an_unbroken_run(smoke_run, tmp_path):
     stopped = train(preset("smoke"), run, stop_after=8)
     assert stopped == {"stopped_at": 8}
     assert not (run / "summary.json").exists()
-    with pytest.raises(ValueError, match="already holds a run; pass resume=True"):
+    with pytest.raises(ValueError, match=re.escape("already holds a run; pass resume=True")):
         train(preset("smoke"), run)
-    with pytest.raises(ValueError, match=r"resume: config differs .* \['seed'\]"):
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            "resume: config differs from the checkpoint's in ['seed']; resume with the same options"
+        ),
+    ):
         train(preset("smoke", seed=1), run, resume=True)
     resumed = train(preset("smoke"), run, resume=True)
     assert _rows(out / "log.csv") == _rows(run / "log.csv")
@@ -109,17 +115,17 @@ def test_discounted_returns():
 
 
 def test_config_validation_names_the_field():
-    with pytest.raises(ValueError, match="backbone: expected one of"):
+    with pytest.raises(ValueError, match=re.escape("backbone: expected one of")):
         TrainConfig(backbone="gru")
     with pytest.raises(
-        ValueError, match="obstacles: expected 0 <= obstacles_low <= obstacles_high"
+        ValueError, match=re.escape("obstacles: expected 0 <= obstacles_low <= obstacles_high")
     ):
         TrainConfig(obstacles_low=5, obstacles_high=2)
-    with pytest.raises(ValueError, match=r"epsilon_start: expected a value in \[0, 1\]"):
+    with pytest.raises(ValueError, match=re.escape("epsilon_start: expected a value in [0, 1]")):
         TrainConfig(epsilon_start=1.5)
-    with pytest.raises(ValueError, match="preset: expected one of"):
+    with pytest.raises(ValueError, match=re.escape("preset: expected one of")):
         preset("fast")
-    with pytest.raises(ValueError, match=r"config: unknown fields \['bogus'\]"):
+    with pytest.raises(ValueError, match=re.escape("config: unknown fields ['bogus']")):
         TrainConfig.from_dict({"bogus": 1})
 
 
@@ -132,10 +138,12 @@ def test_epsilon_schedule():
 
 
 def test_load_decision_module_rejects_other_files(tmp_path):
-    with pytest.raises(ValueError, match=r"no model\.pt or checkpoint\.pt in run directory"):
+    with pytest.raises(
+        ValueError, match=re.escape("no model.pt or checkpoint.pt in run directory")
+    ):
         load_decision_module(tmp_path)
     torch.save({"format": 99}, tmp_path / "x.pt")
-    with pytest.raises(ValueError, match="not a cdplan model/checkpoint of format 1"):
+    with pytest.raises(ValueError, match=re.escape("not a cdplan model/checkpoint of format 1")):
         load_decision_module(tmp_path / "x.pt")
 
 
@@ -149,7 +157,7 @@ def test_timed_out_episodes_are_dropped_unless_stored(tmp_path):
     assert stored["memory"] > 0
     ckpt = torch.load(tmp_path / "store" / "checkpoint.pt", weights_only=True)
     assert float(ckpt["replay"]["done"].sum()) == 0.0  # truncated: bootstrapped, not terminal
-    with pytest.raises(ValueError, match="timeout_episodes: expected 'drop' or 'store'"):
+    with pytest.raises(ValueError, match=re.escape("timeout_episodes: expected 'drop' or 'store'")):
         TrainConfig(timeout_episodes="keep")
 
 
@@ -160,7 +168,7 @@ def test_demonstrations_can_be_left_out_of_the_replay_memory(tmp_path):
     none = train(cfg.replace(demo_targets="none"), tmp_path / "none")
     assert none["memory"] == 0  # imitation still trained on them, the RL memory starts empty
     assert none["demonstrations"]["stored"] == kept["demonstrations"]["stored"]
-    with pytest.raises(ValueError, match="demo_targets: expected 'mc', 'td' or 'none'"):
+    with pytest.raises(ValueError, match=re.escape("demo_targets: expected 'mc', 'td' or 'none'")):
         TrainConfig(demo_targets="drop")
 
 
@@ -175,11 +183,13 @@ def test_extending_a_finished_run_equals_an_unbroken_longer_run(smoke_run, tmp_p
     w1, w2 = _weights(tmp_path / "ext"), _weights(tmp_path / "unbroken")
     assert all(torch.equal(w1[k], w2[k]) for k in w1)
     assert extended["validation"] == unbroken["validation"]
-    with pytest.raises(ValueError, match="already holds a run"):
+    with pytest.raises(ValueError, match=re.escape("already holds a run")):
         extend(out, tmp_path / "ext", 64)
-    with pytest.raises(ValueError, match="rl_episodes: expected more than the run's 16, got 16"):
+    with pytest.raises(
+        ValueError, match=re.escape("rl_episodes: expected more than the run's 16, got 16")
+    ):
         extend(out, tmp_path / "same", 16)
-    with pytest.raises(ValueError, match=r"extend: no checkpoint\.pt in run directory"):
+    with pytest.raises(ValueError, match=re.escape("extend: no checkpoint.pt in run directory")):
         extend(tmp_path / "nothing", tmp_path / "x", 32)
 
 

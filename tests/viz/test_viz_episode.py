@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -29,11 +30,11 @@ def _track(n_frames: int = 4, rewards=(0.0, -0.01, 0.0, 1.0)) -> Track:
 
 
 def test_frame_rejects_bad_fields_by_name():
-    with pytest.raises(ValueError, match=r"robot_pos: expected 2 finite numbers"):
+    with pytest.raises(ValueError, match=re.escape("robot_pos: expected 2 finite numbers")):
         Frame.create(t=0.0, robot_pos=(0.0, math.nan), robot_vel=(0, 0))
-    with pytest.raises(ValueError, match=r"obstacles: expected shape \(n, 5\), got \(2, 4\)"):
+    with pytest.raises(ValueError, match=re.escape("obstacles: expected shape (n, 5), got (2, 4)")):
         Frame.create(t=0.0, robot_pos=(0, 0), robot_vel=(0, 0), obstacles=np.zeros((2, 4)))
-    with pytest.raises(ValueError, match=r"obstacles_alt: expected shape \(1,\), got \(2,\)"):
+    with pytest.raises(ValueError, match=re.escape("obstacles_alt: expected shape (1,), got (2,)")):
         Frame.create(
             t=0.0,
             robot_pos=(0, 0),
@@ -44,13 +45,13 @@ def test_frame_rejects_bad_fields_by_name():
 
 
 def test_track_and_episode_reject_bad_values():
-    with pytest.raises(ValueError, match=r"outcome: expected one of"):
+    with pytest.raises(ValueError, match=re.escape("outcome: expected one of")):
         Track(name="x", goal=(0, 0), radius=0.3, v_pref=1.0, outcome="won")
-    with pytest.raises(ValueError, match=r"radius: expected a finite value >= 0, got -1"):
+    with pytest.raises(ValueError, match=re.escape("radius: expected a finite value >= 0, got -1")):
         Track(name="x", goal=(0, 0), radius=-1.0, v_pref=1.0)
-    with pytest.raises(ValueError, match=r"dt: expected a finite time step > 0 s, got 0"):
+    with pytest.raises(ValueError, match=re.escape("dt: expected a finite time step > 0 s, got 0")):
         Episode(dt=0.0, tracks=[_track()])
-    with pytest.raises(ValueError, match=r"tracks: expected at least one track"):
+    with pytest.raises(ValueError, match=re.escape("tracks: expected at least one track")):
         Episode(dt=0.25, tracks=[])
 
 
@@ -81,15 +82,20 @@ def test_json_round_trip_and_atomic_save(tmp_path):
 
 
 def test_load_rejects_other_files(tmp_path):
-    with pytest.raises(ValueError, match=r"episode file: .* does not exist"):
-        Episode.load(tmp_path / "missing.json")
+    missing = tmp_path / "missing.json"
+    with pytest.raises(
+        ValueError, match=re.escape(f"episode file: {str(missing)!r} does not exist")
+    ):
+        Episode.load(missing)
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"format": "something-else"}))
-    with pytest.raises(ValueError, match=r"expected format 'cdplan-episode', got 'something-else'"):
+    with pytest.raises(
+        ValueError, match=re.escape("expected format 'cdplan-episode', got 'something-else'")
+    ):
         Episode.load(bad)
     bad.write_text(json.dumps({"format": "cdplan-episode", "version": 99}))
-    with pytest.raises(ValueError, match=r"expected version 1, got 99"):
+    with pytest.raises(ValueError, match=re.escape("expected version 1, got 99")):
         Episode.load(bad)
     bad.write_text("not json")
-    with pytest.raises(ValueError, match=r"is not a JSON episode log"):
+    with pytest.raises(ValueError, match=re.escape("is not a JSON episode log")):
         Episode.load(bad)

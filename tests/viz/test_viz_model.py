@@ -77,9 +77,12 @@ def test_attack_disturbs_only_what_the_planner_sees():
 
 
 def test_bad_planner_and_case_inputs_raise_clear_errors(tmp_path):
-    with pytest.raises(
-        ValueError, match=r"planner: expected a bundled planner .*'orca'.* got 'sarl'"
-    ):
+    message = (
+        "planner: expected a bundled planner ['cd-lstm-rl', 'lstm-rl'] ('bundled' = 'cd-lstm-rl'), "
+        "a baseline ['orca', 'straight'], an .onnx file or a run directory holding model.onnx, "
+        "got 'sarl'"
+    )
+    with pytest.raises(ValueError, match=re.escape(message)):
         live_model(CaseSpec(), ["sarl"])
     missing = str(tmp_path / "missing.onnx")
     with pytest.raises(
@@ -87,14 +90,16 @@ def test_bad_planner_and_case_inputs_raise_clear_errors(tmp_path):
         match=re.escape(f"planner: no such file {missing!r}"),
     ):
         live_model(CaseSpec(), ["orca", missing])
-    with pytest.raises(ValueError, match=r"planners: expected one or two"):
+    with pytest.raises(ValueError, match=re.escape("planners: expected one or two")):
         live_model(CaseSpec(), ["orca", "orca", "orca"])
-    with pytest.raises(ValueError, match=r"attack_p: expected a probability in \[0, 1\], got 1.5"):
+    with pytest.raises(
+        ValueError, match=re.escape("attack_p: expected a probability in [0, 1], got 1.5")
+    ):
         CaseSpec(attack_p=1.5)
-    with pytest.raises(ValueError, match=r"obstacles: expected an integer >= 0, got -1"):
+    with pytest.raises(ValueError, match=re.escape("obstacles: expected an integer >= 0, got -1")):
         CaseSpec(obstacles=-1)
     model = live_model(CaseSpec(obstacles=1), ["orca"])
-    with pytest.raises(ValueError, match=r"runners: expected one per track \(1\), got 2"):
+    with pytest.raises(ValueError, match=re.escape("runners: expected one per track (1), got 2")):
         ViewerModel(model.episode, model.runners * 2)
 
 

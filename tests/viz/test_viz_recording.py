@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import urllib.request
 
 import msgspec
@@ -53,9 +54,15 @@ def test_load_episode_reads_the_log_beside_the_recording(recorded, tmp_path):
     assert load_episode(log).n_ticks == episode.n_ticks
     lone = tmp_path / "lone.viser"
     lone.write_bytes(rec.read_bytes())
-    with pytest.raises(ValueError, match=r"has no episode log beside it \(expected .*lone"):
+    message = (
+        f"--load: {str(lone)!r} has no episode log beside it "
+        f"(expected {str(tmp_path / 'lone.episode.json')!r}, written by `cdplan view --record`)"
+    )
+    with pytest.raises(ValueError, match=re.escape(message)):
         load_episode(lone)
-    with pytest.raises(ValueError, match=r"expected a \.viser recording or a \.json episode"):
+    with pytest.raises(
+        ValueError, match=re.escape("expected a .viser recording or a .json episode")
+    ):
         load_episode(tmp_path / "x.txt")
 
 
@@ -72,5 +79,8 @@ def test_playback_server_serves_the_client_and_the_recording(recorded):
     finally:
         httpd.shutdown()
         httpd.server_close()
-    with pytest.raises(ValueError, match=r"--play: recording .* does not exist"):
-        serve_recording(rec.with_name("missing.viser"))
+    missing = rec.with_name("missing.viser")
+    with pytest.raises(
+        ValueError, match=re.escape(f"--play: recording {str(missing)!r} does not exist")
+    ):
+        serve_recording(missing)

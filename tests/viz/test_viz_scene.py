@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -117,7 +119,7 @@ def test_obstacle_count_changes_rebuild_the_batch(server):
 
 
 def test_show_before_setup_is_an_error(server):
-    with pytest.raises(ValueError, match=r"scene: call setup\(episode\) before show"):
+    with pytest.raises(ValueError, match=re.escape("scene: call setup(episode) before show")):
         SceneView(server).show(0)
 
 

@@ -105,9 +105,9 @@ def test_fault_windows_and_limits():
     w = Window.parse("2:1.5", name="--drop-heartbeats")
     assert w.contains(2.0) and w.contains(3.4) and not w.contains(3.5) and not w.contains(None)
     assert Window.parse("3", name="x").contains(1e9)
-    with pytest.raises(ValueError, match=r"--drop-position: expected START\[:DURATION\]"):
+    with pytest.raises(ValueError, match=re.escape("--drop-position: expected START[:DURATION]")):
         Window.parse("soon", name="--drop-position")
-    with pytest.raises(ValueError, match=r"loss_pct: expected 0\.\.100, got 120"):
+    with pytest.raises(ValueError, match=re.escape("loss_pct: expected 0..100, got 120")):
         FaultConfig(loss_pct=120)
-    with pytest.raises(ValueError, match="latency_s"):
+    with pytest.raises(ValueError, match=re.escape("latency_s")):
         FaultConfig(latency_s=-1)

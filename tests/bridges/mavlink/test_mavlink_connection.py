@@ -33,7 +33,11 @@ def test_serial_with_baud():
 
 
 def test_non_loopback_needs_opt_in():
-    with pytest.raises(ValueError, match=r"host '0.0.0.0' is not loopback.*--allow-remote"):
+    message = (
+        "connection: host '0.0.0.0' is not loopback; pass --allow-remote (allow_remote=True) to "
+        "bind or connect to other hosts, got 'udpin:0.0.0.0:14540'"
+    )
+    with pytest.raises(ValueError, match=re.escape(message)):
         parse_connection("udpin:0.0.0.0:14540")
     assert parse_connection("udpin:0.0.0.0:14540", allow_remote=True).host == "0.0.0.0"
 
@@ -42,15 +46,15 @@ def test_non_loopback_needs_opt_in():
     "text,match",
     [
         ("", "expected a connection string"),
-        ("udpin:14540", r"expected udpin:HOST:PORT"),
+        ("udpin:14540", "expected udpin:HOST:PORT"),
         ("udpin:127.0.0.1:x", "port must be an integer"),
-        ("udpin:127.0.0.1:70000", r"port must be in 0..65535"),
+        ("udpin:127.0.0.1:70000", "port must be in 0..65535"),
         ("bogus", "expected udpin:HOST:PORT, udpout"),
         ("/dev/ttyUSB0,fast", "baud must be an integer"),
     ],
 )
 def test_bad_strings(text, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match=re.escape(match)):
         parse_connection(text)
 
 
@@ -67,14 +71,14 @@ def test_key_from_hex_and_files(tmp_path):
 
 def test_bad_keys(tmp_path):
     with pytest.raises(
-        ValueError, match=r"signing key: expected 64 hex digits \(32 bytes\), got 6"
+        ValueError, match=re.escape("signing key: expected 64 hex digits (32 bytes), got 6")
     ):
         load_signing_key("abcdef")
-    with pytest.raises(ValueError, match="not all hex"):
+    with pytest.raises(ValueError, match=re.escape("not all hex")):
         load_signing_key("z" * 64)
     f = tmp_path / "short.hex"
     f.write_text("abcd")
-    with pytest.raises(ValueError, match="signing key file"):
+    with pytest.raises(ValueError, match=re.escape("signing key file")):
         load_signing_key(str(f))
 
 

@@ -1,4 +1,5 @@
 import math
+import re
 
 import numpy as np
 import pytest
@@ -36,11 +37,11 @@ def test_planner_frame_anchors_the_start():
 
 
 def test_frame_errors_name_the_field():
-    with pytest.raises(ValueError, match="vec_ned"):
+    with pytest.raises(ValueError, match=re.escape("vec_ned")):
         world_from_ned([1.0])
-    with pytest.raises(ValueError, match="vec_world"):
+    with pytest.raises(ValueError, match=re.escape("vec_world")):
         ned_from_world([1.0, 2.0, 3.0])
-    with pytest.raises(ValueError, match="start_world"):
+    with pytest.raises(ValueError, match=re.escape("start_world")):
         PlannerFrame(start_ned=[0, 0], start_world=(1.0, 2.0, 3.0))
 
 

@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pytest
 
@@ -93,5 +95,7 @@ def test_disarm_refused_in_flight():
 
 
 def test_flavor_is_validated():
-    with pytest.raises(ValueError, match="flavor: expected px4 or ardupilot, got 'inav'"):
+    with pytest.raises(
+        ValueError, match=re.escape("flavor: expected px4 or ardupilot, got 'inav'")
+    ):
         MockVehicle(flavor="inav")

@@ -1,3 +1,4 @@
+import re
 from types import SimpleNamespace
 
 import pytest
@@ -70,11 +71,11 @@ def test_vertical_band_filters_far_altitudes():
 @pytest.mark.parametrize(
     "kw,match",
     [
-        ({"radius": -1.0}, "radius"),
-        ({"timeout_s": 0.0}, "timeout_s"),
-        ({"vertical_band_m": 0.0}, "vertical_band_m"),
+        ({"radius": -1.0}, "radius: expected a finite value >= 0, got -1.0"),
+        ({"timeout_s": 0.0}, "timeout_s: expected a finite value > 0, got 0.0"),
+        ({"vertical_band_m": 0.0}, "vertical_band_m: expected > 0 or None, got 0.0"),
     ],
 )
 def test_tracker_validation(kw, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match=re.escape(match)):
         ObstacleTracker(**kw)

@@ -1,4 +1,5 @@
 import math
+import re
 
 import numpy as np
 import pytest
@@ -34,9 +35,9 @@ def test_within_limits_unchanged():
 
 
 def test_limits_are_validated():
-    with pytest.raises(ValueError, match="max_speed"):
+    with pytest.raises(ValueError, match=re.escape("max_speed")):
         safe_velocity_ned([0, 0, 0], max_speed=math.nan, max_vertical_speed=1.0)
-    with pytest.raises(ValueError, match="max_vertical_speed"):
+    with pytest.raises(ValueError, match=re.escape("max_vertical_speed")):
         safe_velocity_ned([0, 0, 0], max_speed=1.0, max_vertical_speed=0.0)
 
 
