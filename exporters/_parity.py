@@ -137,7 +137,7 @@ def verify_parity(
     tie_gap: float = 1e-5,
     q_tol: float = 1e-4,
 ) -> ParityReport:
-    """torch ``module`` (reference) against the exported graph at ``path`` (candidate)."""
+    """Compare the torch ``module`` (reference) with the exported graph at ``path`` (candidate)."""
     return compare(
         torch_runner(module),
         onnx_runner(path),

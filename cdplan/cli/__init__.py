@@ -30,6 +30,7 @@ COMMANDS: dict[str, str] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``cdplan`` argument parser with every subcommand of :data:`COMMANDS` registered."""
     parser = argparse.ArgumentParser(
         prog="cdplan",
         description="Causal-deconfounded deep-RL motion planner: simulate, train, export, "
@@ -43,6 +44,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``cdplan`` on ``argv`` (default: ``sys.argv[1:]``); returns the exit status.
+
+    What the subcommand's ``run`` returns (0 = success); 2 for no command or a ``ValueError``
+    (bad input: one ``error:`` line on stderr, no traceback); 130 on Ctrl-C. argparse's own
+    usage errors exit with status 2 (``SystemExit``).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:

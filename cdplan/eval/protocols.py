@@ -147,6 +147,7 @@ PROTOCOLS: dict[str, Protocol] = {
 
 
 def get_protocol(name: str) -> Protocol:
+    """The named protocol of :data:`PROTOCOLS`; an unknown ``name`` raises ``ValueError``."""
     if name not in PROTOCOLS:
         raise ValueError(f"protocol: expected one of {list(PROTOCOLS)}, got {name!r}")
     return PROTOCOLS[name]

@@ -65,6 +65,9 @@ class Group:
 
 
 def role_of(ref: ModelRef) -> str | None:
+    """``"causal"`` or ``"noncausal"`` for a planner of that state (``v4`` counts as
+    non-causal), None for a baseline or another ablation.
+    """
     if ref.kind != "planner":
         return None
     state = ref.info()["spec"]["state"]["name"]

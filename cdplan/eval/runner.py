@@ -95,6 +95,7 @@ class EpisodeCache:
         return self.directory / name.replace("/", "_")
 
     def load(self, model: ModelRef, tset: TestSet) -> dict[int, Record]:
+        """The cached records of ``model`` on ``tset`` by case index; ``{}`` if none or damaged."""
         path = self._path(model, tset)
         if not path.is_file():
             return {}
@@ -105,6 +106,7 @@ class EpisodeCache:
             return {}  # a damaged cache file is recomputed, never trusted
 
     def save(self, model: ModelRef, tset: TestSet, records: dict[int, Record]) -> None:
+        """Store ``records`` (by case index) of ``model`` on ``tset``, atomically."""
         rows = [records[i] for i in sorted(records)]
         data = {"model": model.cache_key, "stream": tset.stream_key(), "records": rows}
         atomic_write_json(self._path(model, tset), data, indent=None)

@@ -42,6 +42,7 @@ class RunDir:
 
     @property
     def onnx(self) -> Path:
+        """Path of the run's exported graph (``model.onnx``; it may not exist yet)."""
         return self.path / RUN_ONNX_NAME
 
     def status(self) -> str:
@@ -56,6 +57,7 @@ class RunDir:
         return "missing"
 
     def train_command(self) -> str:
+        """The ``cdplan train`` command line that creates this run."""
         extra = "".join(
             f" --{k.replace('_', '-')} {v}" for k, v in FAMILIES[self.family]["overrides"].items()
         )
@@ -65,6 +67,7 @@ class RunDir:
         )
 
     def export_command(self) -> str:
+        """The ``cdplan export`` command line that writes this run's ``model.onnx``."""
         return f"cdplan export {self.path} -o {self.onnx}"
 
 

@@ -115,6 +115,7 @@ class TestSet:
 
     @property
     def episode_attack_seed(self) -> int:
+        """The seed of the attack streams: ``attack_seed``, or ``seed`` when it is None."""
         return self.seed if self.attack_seed is None else int(self.attack_seed)
 
     @property
@@ -143,6 +144,7 @@ class TestSet:
         return f"{self.scenario}-o{format_obstacles(self.obstacles)}-test-s{self.seed}-a{a}{seed}"
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description: label, scenario, obstacles, case seed and index range, attack."""
         obst = list(self.obstacles) if isinstance(self.obstacles, tuple) else self.obstacles
         return {
             "label": self.label,

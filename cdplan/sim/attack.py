@@ -87,6 +87,7 @@ class PositionAttack(gym.ObservationWrapper):
         self.n_attacked = 0
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Reset the env and the episode counters; a ``seed`` also reseeds the attack stream."""
         if seed is not None:
             self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), _ATTACK_STREAM]))
         self.n_ticks = 0
@@ -94,6 +95,10 @@ class PositionAttack(gym.ObservationWrapper):
         return super().reset(seed=seed, options=options)
 
     def observation(self, observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``observation`` with ``robot_pos`` replaced by a disturbed copy with probability ``p_d``.
+
+        Sets :attr:`attacked` and counts the tick; the input mapping is never modified.
+        """
         seen, self.attacked = self.attack.disturb(observation["robot_pos"], self._rng)
         self.n_ticks += 1
         self.n_attacked += int(self.attacked)

@@ -218,6 +218,7 @@ class Case:
 
     @property
     def n_obstacles(self) -> int:
+        """Number of obstacles in the case."""
         return len(self.obstacle_starts)
 
     def obstacle_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -247,6 +248,7 @@ class Case:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Case:
+        """The case :meth:`to_dict` wrote; a missing or malformed field raises ``ValueError``."""
         try:
             return cls(
                 scenario=check_scenario(d["scenario"]),

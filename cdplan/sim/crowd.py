@@ -121,6 +121,7 @@ class ObstacleCrowd:
 
     @property
     def n(self) -> int:
+        """Number of obstacles."""
         return int(self.positions.shape[0])
 
     def _build(self) -> None:

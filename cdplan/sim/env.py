@@ -264,6 +264,10 @@ class CrowdNavEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start an episode: replay ``options["case"]`` or draw a case from ``np_random``.
+
+        Returns ``(observation, info)`` as gymnasium does; ``seed`` seeds ``np_random`` first.
+        """
         super().reset(seed=seed)
         options = options or {}
         case = options.get("case")
@@ -299,6 +303,12 @@ class CrowdNavEnv(gym.Env):
         return self._observation(), self._info()
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """Advance one tick (``time_step`` s) with the robot command ``action`` (see the module
+        docstring for the order of events).
+
+        Returns ``(observation, reward, terminated, truncated, info)``; stepping before ``reset`` or
+        after the episode ended raises ``RuntimeError``.
+        """
         if self.crowd is None:
             raise RuntimeError("step: call reset() first")
         if self.outcome is not None:

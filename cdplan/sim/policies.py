@@ -71,9 +71,11 @@ class StraightPolicy:
     name = "straight"
 
     def reset(self) -> None:
+        """Nothing to reset: the policy keeps no state."""
         pass
 
     def __call__(self, obs: Mapping[str, Any] | Observation) -> np.ndarray:
+        """World-frame velocity (m/s) straight to the goal at ``v_pref``, slower within 1 m."""
         pos, _vel, goal, v_pref, _r, _obst = unpack(obs)
         v = preferred_velocity(goal - pos, v_pref)
         speed = float(np.hypot(v[0], v[1]))
@@ -124,10 +126,12 @@ class ORCAPolicy:
         self._n = -1
 
     def reset(self) -> None:
+        """Forget the RVO2 simulator; the next call builds a fresh one."""
         self._sim = None
         self._n = -1
 
     def __call__(self, obs: Mapping[str, Any] | Observation) -> np.ndarray:
+        """ORCA's world-frame velocity (m/s) for the robot of ``obs`` among its obstacles."""
         pos, vel, goal, v_pref, radius, obst = unpack(obs)
         n = obst.shape[0]
         pos_t = (float(pos[0]), float(pos[1]))
@@ -174,11 +178,13 @@ class PlannerPolicy:
         self.name = name or type(planner).__name__
 
     def reset(self) -> None:
+        """Call the planner's ``reset()`` if it has one (a new episode)."""
         reset = getattr(self.planner, "reset", None)
         if callable(reset):
             reset()
 
     def __call__(self, obs: Mapping[str, Any] | Observation) -> np.ndarray:
+        """The planner's world-frame velocity command (m/s) for ``obs``, as a (2,) float64 array."""
         cmd = self.planner.step(obs)
         return np.asarray(getattr(cmd, "velocity", cmd), dtype=np.float64).reshape(2)
 

@@ -145,6 +145,7 @@ class LSTMEncoder(nn.Module):
         return hn[0]
 
     def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Encodings [R, H] of rows [R, N, 13] with mask [R, N]: ``encode(prepare(rows, mask))``."""
         return self.encode(self.prepare(rows, mask))
 
 
@@ -187,6 +188,7 @@ class SARLEncoder(nn.Module):
         return (w.unsqueeze(-1) * self.mlp2(h1)).sum(dim=1)
 
     def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Encodings [R, H] of rows [R, N, 13] with mask [R, N]: ``encode(prepare(rows, mask))``."""
         return self.encode(self.prepare(rows, mask))
 
 

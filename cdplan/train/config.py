@@ -158,10 +158,14 @@ class TrainConfig:
         return self.replace(rl_episodes=rl_episodes, epsilon_decay=span / rl_episodes)
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field by name (JSON-ready; tuples stay tuples until serialized)."""
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        """The config :meth:`to_dict` wrote; unknown fields raise ``ValueError``, missing ones take
+        the defaults.
+        """
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
@@ -169,6 +173,7 @@ class TrainConfig:
         return cls(**d)
 
     def replace(self, **changes: Any) -> TrainConfig:
+        """A copy with ``changes`` applied (validated again)."""
         return dataclasses.replace(self, **changes)
 
 

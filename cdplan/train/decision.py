@@ -104,6 +104,9 @@ class DecisionModule(nn.Module):
         }
 
     def reapply_constraints(self) -> None:
+        """Restore the encoder's frozen weights (the LSTM ``is_pad`` column); call after each
+        optimizer step.
+        """
         self.value.reapply_constraints()
 
     def action_velocities(self, robot: torch.Tensor) -> torch.Tensor:

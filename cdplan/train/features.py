@@ -71,7 +71,7 @@ def _rotate4(v: torch.Tensor, c4: torch.Tensor, s4: torch.Tensor) -> torch.Tenso
 
 
 def goal_frame(robot: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """cos and sin (each [...]) of the angle from world x to the robot->goal direction.
+    """The cos and sin (each [...]) of the angle from world x to the robot->goal direction.
 
     Computed as (dx, dy) / |d| rather than ``atan2`` (no ONNX op); |d| = 0 gives the world frame.
     """

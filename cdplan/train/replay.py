@@ -189,6 +189,9 @@ class ReplayMemory:
         return d
 
     def load_state_dict(self, d: dict[str, torch.Tensor]) -> None:
+        """Refill the memory from :meth:`state_dict`'s tensors; more rows than ``capacity`` raise
+        ``ValueError``.
+        """
         pos, size = (int(x) for x in d["pos_size"])
         if size > self.capacity:
             raise ValueError(f"replay memory: checkpoint holds {size} > capacity {self.capacity}")

@@ -100,7 +100,7 @@ def test_parity_on_1000_observations(tmp_path):
 
 @pytest.mark.filterwarnings("ignore:overflow encountered in exp:RuntimeWarning")
 def test_reference_evaluator_agrees_with_onnxruntime(causal):
-    """onnx's pure-numpy reference evaluator runs the same graph to the same decisions (the
+    """The pure-numpy reference evaluator of onnx runs the same graph to the same decisions (the
     frozen -1e4 pad-gate weight overflows its sigmoid's exp harmlessly to 0)."""
     from onnx.reference import ReferenceEvaluator
     from onnx.reference.op_run import OpRun

@@ -28,7 +28,7 @@ def recorded(tmp_path_factory):
 
 
 def _decode(data: bytes) -> dict:
-    """viser's .viser layout: 8-byte size, zstd(8-byte msgpack length + msgpack + buffers)."""
+    """Decode the .viser layout: 8-byte size, zstd(8-byte msgpack length + msgpack + buffers)."""
     size = int.from_bytes(data[:8], "little")
     inner = zstandard.ZstdDecompressor().decompress(data[8:], max_output_size=size)
     n = int.from_bytes(inner[:8], "little")

@@ -29,7 +29,7 @@ def world_from_ned(vec_ned: Sequence[float] | np.ndarray) -> np.ndarray:
 
 
 def ned_from_world(vec_world: Sequence[float] | np.ndarray, down: float = 0.0) -> np.ndarray:
-    """planner (x = east, y = north) -> (north, east, down) with the given down component."""
+    """Planner frame (x = east, y = north) -> (north, east, down) with the given down component."""
     v = np.asarray(vec_world, dtype=np.float64)
     if v.shape[-1] != 2:
         raise ValueError(f"vec_world: expected a last axis of 2 (x=E, y=N), got {v.shape}")
