@@ -44,8 +44,7 @@ def _ids(text: str) -> tuple[int, ...]:
 def _options() -> DataclassOptions[Any]:
     """Every :class:`BridgeConfig` field but the two the command fills in (``connection``:
     its default depends on --flavor and --mock; ``trajectory_csv``: an output, checked first)."""
-    from cdplan.bridges.mavlink._config import ON_GOAL, BridgeConfig
-    from cdplan.bridges.mavlink._protocol import FLAVORS
+    from cdplan.bridges.mavlink import FLAVORS, ON_GOAL, BridgeConfig
 
     ids = {"type": _ids, "metavar": "IDS"}
     return DataclassOptions(
@@ -180,7 +179,7 @@ def bridge_config(args: argparse.Namespace) -> tuple[Any, str | None]:
     ``--signing-key`` text as given (None: unsigned). ``ValueError`` names the bad option."""
     import dataclasses
 
-    from cdplan.bridges.mavlink._connection import DEFAULT_CONNECTIONS
+    from cdplan.bridges.mavlink import DEFAULT_CONNECTIONS
 
     options = _options()
     given = options.given(args)
@@ -232,15 +231,20 @@ def run(args: argparse.Namespace) -> int:
     check_output_file(args.trajectory, flag="--trajectory")
     import sys
 
-    from cdplan.bridges.mavlink import MavlinkBridge, load_planner
-    from cdplan.bridges.mavlink._connection import bound_port, open_link, parse_connection
-    from cdplan.bridges.mavlink._mock_process import MockProcess
-    from cdplan.bridges.mavlink._report import write_report_json
+    from cdplan.bridges.mavlink import (
+        MavlinkBridge,
+        MockProcess,
+        bound_port,
+        load_planner,
+        open_link,
+        parse_connection,
+        write_report_json,
+    )
 
     config, key_text = bridge_config(args)
     planner, label = load_planner(args.planner, dt=config.dt)
 
-    from cdplan.bridges.mavlink._progress import ProgressPrinter
+    from cdplan.bridges.mavlink import ProgressPrinter
 
     def err(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
@@ -253,7 +257,7 @@ def run(args: argparse.Namespace) -> int:
 
     view = None
     if args.view:
-        from cdplan.viz._flight import FlightView
+        from cdplan.viz import FlightView
 
         view = FlightView.serve(
             port=args.view_port,

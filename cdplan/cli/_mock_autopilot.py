@@ -33,7 +33,7 @@ SIGNING_KEY_OPTION: dict[str, Any] = {
 
 def signing_key(text: str | None) -> bytes | None:
     """The key of a ``--signing-key`` text (``None``: not given, unsigned)."""
-    from cdplan.bridges.mavlink._connection import load_signing_key
+    from cdplan.bridges.mavlink import load_signing_key
 
     return None if text is None else load_signing_key(text)
 
@@ -42,9 +42,14 @@ def _options() -> tuple[DataclassOptions[Any], DataclassOptions[Any]]:
     """The :class:`MockConfig` options and, for its ``faults``, the :class:`FaultConfig` ones."""
     from functools import partial
 
-    from cdplan.bridges.mavlink._config import CROWD_START, TRAFFIC_KINDS, MockConfig
-    from cdplan.bridges.mavlink._faults import FaultConfig, Window
-    from cdplan.bridges.mavlink._protocol import FLAVORS
+    from cdplan.bridges.mavlink import (
+        CROWD_START,
+        FLAVORS,
+        TRAFFIC_KINDS,
+        FaultConfig,
+        MockConfig,
+        Window,
+    )
 
     mock = DataclassOptions(
         MockConfig,

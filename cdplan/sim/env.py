@@ -1,7 +1,7 @@
 """``CrowdNavEnv``: CrowdNav's crowd simulator as a gymnasium environment.
 
-Mechanics (CrowdNav ``CrowdSim.step``, DESIGN.md section 4), one call of :meth:`CrowdNavEnv.step`
-with robot velocity ``v``:
+Mechanics (CrowdNav ``CrowdSim.step``; docs/simulator.md, Mechanics), one call of
+:meth:`CrowdNavEnv.step` with robot velocity ``v``:
 
 1. every obstacle plans its velocity from the pre-step state
    (:class:`~cdplan.sim.crowd.ObstacleCrowd`, CrowdNav's per-agent ORCA view);
@@ -32,9 +32,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..runtime import DEFAULT_REWARD, goal_reached
-from ..runtime._actions import N_ACTIONS, action_set
-from ..runtime._observation import Observation
+from ..runtime import DEFAULT_REWARD, N_ACTIONS, Observation, action_set, goal_reached
 from .cases import Case, SpawnConfig, check_obstacles, check_scenario, sample_case
 from .crowd import ObstacleCrowd
 
@@ -266,6 +264,10 @@ class CrowdNavEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start an episode: replay ``options["case"]`` or draw a case from ``np_random``.
+
+        Returns ``(observation, info)`` as gymnasium does; ``seed`` seeds ``np_random`` first.
+        """
         super().reset(seed=seed)
         options = options or {}
         case = options.get("case")
@@ -301,6 +303,12 @@ class CrowdNavEnv(gym.Env):
         return self._observation(), self._info()
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """Advance one tick (``time_step`` s) with the robot command ``action`` (see the module
+        docstring for the order of events).
+
+        Returns ``(observation, reward, terminated, truncated, info)``; stepping before ``reset`` or
+        after the episode ended raises ``RuntimeError``.
+        """
         if self.crowd is None:
             raise RuntimeError("step: call reset() first")
         if self.outcome is not None:

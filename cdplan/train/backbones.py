@@ -3,7 +3,8 @@
 An encoder maps joint-state rows [R, N, 13] (see :mod:`cdplan.train.features`) and their mask
 [R, N] to a fixed-size encoding [R, H], in two steps: ``prepare`` (parameter-free: sorting,
 masking; [R, N, 14]) and ``encode`` (the trainable network). The trainer caches prepared inputs
-in its replay memory so an SGD step runs only the network. Backbones (DESIGN.md section 3):
+in its replay memory so an SGD step runs only the network. Backbones (docs/training.md, What is
+trained):
 
 * ``lstm-rl``: obstacles sorted by decreasing distance (closest last) into an LSTM, hidden 50.
 * ``crit-lstm``: the same LSTM, obstacles ordered by collision criticality
@@ -144,6 +145,7 @@ class LSTMEncoder(nn.Module):
         return hn[0]
 
     def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Encodings [R, H] of rows [R, N, 13] with mask [R, N]: ``encode(prepare(rows, mask))``."""
         return self.encode(self.prepare(rows, mask))
 
 
@@ -186,6 +188,7 @@ class SARLEncoder(nn.Module):
         return (w.unsqueeze(-1) * self.mlp2(h1)).sum(dim=1)
 
     def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Encodings [R, H] of rows [R, N, 13] with mask [R, N]: ``encode(prepare(rows, mask))``."""
         return self.encode(self.prepare(rows, mask))
 
 

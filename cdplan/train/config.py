@@ -79,7 +79,9 @@ class TrainConfig:
     val_cases: int = _f(200, "periodic validation cases (split 'val', disjoint from test cases)")
     final_val_cases: int = _f(500, "validation cases of the final validation (summary.json)")
     checkpoint_every: int = _f(200, "write a checkpoint every this many RL episodes")
-    torch_threads: int = _f(1, "torch intra-op threads (this box has 2 shared cores)")
+    torch_threads: int = _f(
+        1, "torch intra-op threads (1 under load, 2 on an idle 2-core machine: docs/training.md)"
+    )
 
     def __post_init__(self) -> None:
         if self.backbone not in BACKBONES:
@@ -156,10 +158,14 @@ class TrainConfig:
         return self.replace(rl_episodes=rl_episodes, epsilon_decay=span / rl_episodes)
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field by name (JSON-ready; tuples stay tuples until serialized)."""
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        """The config :meth:`to_dict` wrote; unknown fields raise ``ValueError``, missing ones take
+        the defaults.
+        """
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
@@ -167,6 +173,7 @@ class TrainConfig:
         return cls(**d)
 
     def replace(self, **changes: Any) -> TrainConfig:
+        """A copy with ``changes`` applied (validated again)."""
         return dataclasses.replace(self, **changes)
 
 

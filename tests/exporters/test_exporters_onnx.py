@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -99,7 +100,7 @@ def test_parity_on_1000_observations(tmp_path):
 
 @pytest.mark.filterwarnings("ignore:overflow encountered in exp:RuntimeWarning")
 def test_reference_evaluator_agrees_with_onnxruntime(causal):
-    """onnx's pure-numpy reference evaluator runs the same graph to the same decisions (the
+    """The pure-numpy reference evaluator of onnx runs the same graph to the same decisions (the
     frozen -1e4 pad-gate weight overflows its sigmoid's exp harmlessly to 0)."""
     from onnx.reference import ReferenceEvaluator
     from onnx.reference.op_run import OpRun
@@ -168,15 +169,20 @@ def test_int8_keeps_the_bundled_planners_decisions_often(tmp_path):
 
 def test_export_errors(tmp_path):
     module = _module()
-    with pytest.raises(ValueError, match="opset: expected >= 17, got 13"):
+    with pytest.raises(ValueError, match=re.escape("opset: expected >= 17, got 13")):
         export_onnx(module, tmp_path / "x.onnx", opset=13)
-    with pytest.raises(ValueError, match="fixed_obstacles: expected None or an integer >= 1"):
+    with pytest.raises(
+        ValueError, match=re.escape("fixed_obstacles: expected None or an integer >= 1")
+    ):
         export_onnx(module, tmp_path / "x.onnx", fixed_obstacles=0)
-    with pytest.raises(ValueError, match=r"metadata: unknown keys \['colour'\]"):
+    with pytest.raises(ValueError, match=re.escape("metadata: unknown keys ['colour']")):
         export_onnx(module, tmp_path / "x.onnx", metadata={"colour": "red"})
-    with pytest.raises(ValueError, match="module: expected a cdplan decision module"):
+    with pytest.raises(ValueError, match=re.escape("module: expected a cdplan decision module")):
         export_onnx(torch.nn.Linear(2, 2), tmp_path / "x.onnx")
-    with pytest.raises(ValueError, match=r"src: .* has no 'cdplan\.spec' metadata"):
+    message = (
+        f"src: {str(tmp_path / 'plain.onnx')!r} has no 'cdplan.spec' metadata; not a planner graph"
+    )
+    with pytest.raises(ValueError, match=re.escape(message)):
         plain = onnx.helper.make_model(
             onnx.helper.make_graph(
                 [onnx.helper.make_node("Identity", ["a"], ["b"])],

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 import torch
 
-from cdplan.runtime import STATE_VARIANTS
-from cdplan.runtime._actions import N_HEADINGS, N_SPEEDS, unit_action_set
+from cdplan.runtime import N_HEADINGS, N_SPEEDS, STATE_VARIANTS, unit_action_set
 from cdplan.train import DecisionModule
 from cdplan.train.backbones import BACKBONES
 
@@ -63,16 +63,18 @@ def test_history_names_follow_the_spec():
 def test_wrong_history_count_is_a_clear_error():
     m = DecisionModule(backbone="lstm-rl", state="v5")
     robot, obst, mask, _ = _inputs(m, 1, 2)
-    with pytest.raises(ValueError, match=r"history: state 'v5' expects 1 history tensors"):
+    with pytest.raises(
+        ValueError, match=re.escape("history: state 'v5' expects 1 history tensors")
+    ):
         m(robot, obst, mask)
 
 
 def test_bad_constructor_arguments():
-    with pytest.raises(ValueError, match="backbone: expected one of"):
+    with pytest.raises(ValueError, match=re.escape("backbone: expected one of")):
         DecisionModule(backbone="gru", state="causal")
-    with pytest.raises(ValueError, match="state: expected one of"):
+    with pytest.raises(ValueError, match=re.escape("state: expected one of")):
         DecisionModule(backbone="lstm-rl", state="v9")
-    with pytest.raises(ValueError, match="dt: expected a positive time step"):
+    with pytest.raises(ValueError, match=re.escape("dt: expected a positive time step")):
         DecisionModule(backbone="lstm-rl", state="causal", dt=0.0)
 
 

@@ -1,6 +1,6 @@
 """Frame conversions between MAVLink's NED and the planner's world frame (the only place they live).
 
-* **Planner world frame** (DESIGN.md section 3): 2D, right-handed, x = East, y = North, metres.
+* **Planner world frame** (docs/mavlink.md, Frames): 2D, right-handed, x = East, y = North, metres.
   The bridge anchors it on the vehicle's start: ``pos_world = start_world + (E, N) - start (E, N)``.
 * **Local NED** (MAVLink ``MAV_FRAME_LOCAL_NED``): x = North, y = East, z = Down, metres, origin at
   the autopilot's EKF origin. Altitude above the origin is ``-z``.
@@ -29,7 +29,7 @@ def world_from_ned(vec_ned: Sequence[float] | np.ndarray) -> np.ndarray:
 
 
 def ned_from_world(vec_world: Sequence[float] | np.ndarray, down: float = 0.0) -> np.ndarray:
-    """planner (x = east, y = north) -> (north, east, down) with the given down component."""
+    """Planner frame (x = east, y = north) -> (north, east, down) with the given down component."""
     v = np.asarray(vec_world, dtype=np.float64)
     if v.shape[-1] != 2:
         raise ValueError(f"vec_world: expected a last axis of 2 (x=E, y=N), got {v.shape}")
