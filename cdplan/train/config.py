@@ -12,6 +12,7 @@ episodes, same exploration schedule), ``crowdnav`` (CrowdNav's 10000-episode sch
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,6 +22,7 @@ from cdplan.runtime import STATE_VARIANTS
 BACKBONES = ("lstm-rl", "sarl", "crit-lstm")
 DEMO_TARGETS = ("mc", "td", "none")
 TIMEOUT_EPISODES = ("drop", "store")
+OPTIMIZERS = ("sgd", "adam")
 
 
 def _f(default: Any, doc: str, choices: tuple[str, ...] | None = None) -> Any:
@@ -80,6 +82,34 @@ class TrainConfig:
     final_val_cases: int = _f(500, "validation cases of the final validation (summary.json)")
     checkpoint_every: int = _f(200, "write a checkpoint every this many RL episodes")
     torch_threads: int = _f(1, "torch intra-op threads (this box has 2 shared cores)")
+    # Experiments towards a faster preset (docs/training.md, "Experiments towards the fast
+    # preset"); each default is Algorithm 1 / the paper, so the presets above are unchanged.
+    n_step: int = _f(
+        1,
+        "TD target horizon n: sum_{k<n} gamma^(k dt v_pref) r_{t+k} + gamma^(n dt v_pref) "
+        "V_target(C_{t+n}), cut at the episode's end (1 = Algorithm 1's one-step target)",
+    )
+    optimizer: str = _f(
+        "sgd",
+        "RL optimizer: sgd (with --momentum, the paper) or adam (lr --rl-lr, default betas); "
+        "the imitation warm start always uses SGD",
+        OPTIMIZERS,
+    )
+    progress_kappa: float = _f(
+        0.0,
+        "progress term (per m, not in the paper): potential-based shaping "
+        "gamma^(dt v_pref) Phi(s') - Phi(s), Phi = -kappa * d_goal, added to the TD rewards and "
+        "to the look-ahead reward (recorded in the model spec); 0 = the paper's reward",
+    )
+    autocast_bf16: bool = _f(
+        False, "run the SGD forward passes under torch.autocast('cpu', dtype=torch.bfloat16)"
+    )
+    oracle_lookahead: bool = _f(
+        False,
+        "RL episodes only: the look-ahead propagates the obstacles with their true next "
+        "velocities from the simulator instead of constant velocity (validation and the "
+        "exported graph keep constant velocity)",
+    )
 
     def __post_init__(self) -> None:
         if self.backbone not in BACKBONES:
@@ -93,6 +123,12 @@ class TrainConfig:
         if self.timeout_episodes not in TIMEOUT_EPISODES:
             raise ValueError(
                 f"timeout_episodes: expected 'drop' or 'store', got {self.timeout_episodes!r}"
+            )
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"optimizer: expected 'sgd' or 'adam', got {self.optimizer!r}")
+        if not (math.isfinite(self.progress_kappa) and self.progress_kappa >= 0):
+            raise ValueError(
+                f"progress_kappa: expected a finite value >= 0, got {self.progress_kappa}"
             )
         if not 0 <= self.obstacles_low <= self.obstacles_high:
             raise ValueError(
@@ -109,6 +145,7 @@ class TrainConfig:
             "val_every",
             "checkpoint_every",
             "torch_threads",
+            "n_step",
         )
         for name in positive:
             if not getattr(self, name) > 0:

@@ -21,6 +21,7 @@ lags taken from :class:`cdplan.runtime.HistoryBuffer` (see :mod:`cdplan.train.ca
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from cdplan.runtime import (
@@ -34,7 +35,7 @@ from cdplan.runtime import (
     unit_action_set,
 )
 
-from .features import append_pad_row, lookahead_reward, propagate
+from .features import append_pad_row, goal_distance, lookahead_reward, propagate
 from .value import ValueNetwork, rotate_actions
 
 #: ``robot[:, V_PREF]`` keeps the column axis ([B, 1]) for broadcasting.
@@ -116,11 +117,15 @@ class DecisionModule(nn.Module):
         obstacles: torch.Tensor,
         obstacle_mask: torch.Tensor,
         history: tuple[torch.Tensor, ...],
+        next_obstacle_velocity: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, ...]:
         """Start of the decision (and of the tests' per-lag reference): check the history count,
         append the pad row, the 81 candidate velocities, constant-velocity propagation and
-        R(S_t, a).
+        R(S_t, a) (plus the progress term when ``reward.progress_kappa`` > 0).
 
+        ``next_obstacle_velocity`` [B, N, 2] (training only, ``TrainConfig.oracle_lookahead``):
+        the obstacles' true velocities over the next step, used instead of their current ones
+        to propagate them (the exported graph never gets it: constant velocity).
         Returns ``(obstacles, mask, velocities, robot_next, obstacles_next, reward)``.
         """
         spec = self.spec
@@ -132,8 +137,21 @@ class DecisionModule(nn.Module):
             )
         obst, mask = append_pad_row(robot, obstacles, obstacle_mask)
         vel = self.action_velocities(robot)
-        robot_next, obst_next = propagate(robot, obst, vel, self.dt)
+        moving = obst
+        if next_obstacle_velocity is not None:
+            if next_obstacle_velocity.shape != (*obstacles.shape[:-1], 2):
+                raise ValueError(
+                    "next_obstacle_velocity: expected shape "
+                    f"{[*obstacles.shape[:-1], 2]}, got {list(next_obstacle_velocity.shape)}"
+                )
+            nxt = F.pad(next_obstacle_velocity, (0, 0, 0, 1))  # the pad row, as append_pad_row
+            moving = torch.cat([obst[..., :2], nxt, obst[..., 4:]], dim=-1)
+        robot_next, obst_next = propagate(robot, moving, vel, self.dt)
         reward = lookahead_reward(robot_next, obst_next, mask, self.dt, reward=self.reward)
+        if self.reward.progress_kappa > 0:  # a Python branch: kappa 0 leaves the graph as it was
+            d_now = goal_distance(robot).unsqueeze(1)  # [B, 1]
+            g = discount(self.gamma, self.dt, robot[:, V_PREF])
+            reward = reward + self.reward.progress(d_now, goal_distance(robot_next), g)
         return obst, mask, vel, robot_next, obst_next, reward
 
     def forward(
@@ -144,6 +162,19 @@ class DecisionModule(nn.Module):
         *history: torch.Tensor,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(q [B, 81] float32, action [B] int64, velocity [B, 2] float32)``; see the class."""
+        return self.decide(robot, obstacles, obstacle_mask, *history)
+
+    def decide(
+        self,
+        robot: torch.Tensor,
+        obstacles: torch.Tensor,
+        obstacle_mask: torch.Tensor,
+        *history: torch.Tensor,
+        next_obstacle_velocity: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`forward`, optionally with the training-time oracle look-ahead
+        (``next_obstacle_velocity``, see :meth:`_propagated`). Kept out of ``forward``'s
+        signature: the exporter traces ``forward``, so the graph never has that input."""
         spec = self.spec
         # The causal states C_{t+1|a} of the module docstring, built for a lean graph (tested
         # equal to a per-lag reference, tests/train/decision_reference.py): the
@@ -151,7 +182,7 @@ class DecisionModule(nn.Module):
         # ONE feature pass, ONE sort and ONE encoder call; the obstacles of the stack are
         # picked per entry by a constant selector (propagated for candidates, current for S_t).
         obst, mask, vel, robot_next, obst_next, reward = self._propagated(
-            robot, obstacles, obstacle_mask, history
+            robot, obstacles, obstacle_mask, history, next_obstacle_velocity
         )
         shared = [k for k in spec.state_lags if k <= 1]
         robots = {0: robot_next, 1: robot.unsqueeze(1)}

@@ -183,6 +183,12 @@ def lookahead_reward(
     return torch.where(dmin < 0, reward.collision_penalty, r)
 
 
+def goal_distance(robot: torch.Tensor) -> torch.Tensor:
+    """The robot's distance to its goal (m), ``robot`` [..., 8] -> [...]."""
+    g = robot[..., ROBOT_POS] - robot[..., ROBOT_GOAL]
+    return torch.sqrt((g * g).sum(dim=-1))
+
+
 def append_pad_row(robot: torch.Tensor, obstacles: torch.Tensor, mask: torch.Tensor):
     """Append one always-masked zero row so every obstacle axis has length >= 1 (n = 0 legal).
 

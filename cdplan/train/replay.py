@@ -8,6 +8,9 @@ Stored per transition, in one preallocated tensor per field (no Python object pe
   target network's value is computed;
 * ``fixed`` / ``fixed_value``: demonstration transitions may carry a fixed regression target
   (their Monte-Carlo return; CrowdNav keeps its imitation samples with those values in memory);
+* ``steps_left``: transitions from this one to its episode's end (1 for the last), so an
+  n-step target reads r_t .. r_{t+n-1} from the following slots (an episode is stored in
+  consecutive slots, and the ring overwrites a transition only after every earlier one);
 * r_t, done, and ``target_value`` = V_target(C_{t+1}) under the *current* target network,
   refreshed for the whole memory whenever the target net changes and for each new episode as it
   is stored. A sampled TD target ``r + gamma^(dt v_pref) * target_value`` therefore equals
@@ -99,6 +102,7 @@ class ReplayMemory:
         #: return, as CrowdNav keeps its imitation samples in memory), 0 for a TD target.
         self.fixed = torch.zeros(c)
         self.fixed_value = torch.zeros(c)
+        self.steps_left = torch.ones(c, dtype=torch.int64)
         self.size = 0
         self.pos = 0
 
@@ -136,6 +140,7 @@ class ReplayMemory:
             self.cur[f][idx] = prep[f]
         self.reward[idx] = torch.as_tensor(rewards, dtype=torch.float32)
         self.done[idx] = done
+        self.steps_left[idx] = torch.arange(n, 0, -1)
         if fixed_values is None:
             self.fixed[idx] = 0.0
             self.fixed_value[idx] = 0.0
@@ -163,7 +168,8 @@ class ReplayMemory:
 
     def sample(self, batch_size: int, generator: torch.Generator) -> dict[str, torch.Tensor]:
         """A uniform batch (with replacement): prepared ``rpart``/``x``/``act`` of C_t,
-        ``reward``, ``done``, ``target_value``."""
+        ``reward``, ``done``, ``target_value``, ``fixed``/``fixed_value`` and the slots
+        ``index`` (for :meth:`n_step_targets`)."""
         if self.size == 0:
             raise ValueError("replay memory: cannot sample from an empty memory")
         idx = torch.randint(0, self.size, (batch_size,), generator=generator)
@@ -173,7 +179,30 @@ class ReplayMemory:
         out["target_value"] = self.target_value.index_select(0, idx)
         out["fixed"] = self.fixed.index_select(0, idx)
         out["fixed_value"] = self.fixed_value.index_select(0, idx)
+        out["index"] = idx
         return out
+
+    def n_step_targets(self, idx: torch.Tensor, n: int, discount: torch.Tensor) -> torch.Tensor:
+        """n-step TD targets of the transitions in slots ``idx`` [b].
+
+        ``y_t = sum_{k<m} g^k r_{t+k} + g^m (1 - done_{t+m-1}) V_target(C_{t+m})`` with
+        ``m = min(n, steps_left_t)``: cut at the episode's end, bootstrapped there only when
+        the episode was truncated (a stored timeout), not after a terminal step.
+        ``discount`` [b]: g = gamma^(dt v_pref) of each row. Uses the cached ``target_value``
+        of slot t + m - 1 (= V_target(C_{t+m})), so it is exact under the current target net.
+        """
+        if n < 1:
+            raise ValueError(f"n_step: expected >= 1, got {n}")
+        m = torch.clamp(self.steps_left.index_select(0, idx), max=n)
+        y = torch.zeros(idx.shape, dtype=self.reward.dtype)
+        weight = torch.ones_like(discount)
+        for k in range(n):
+            r_k = self.reward.index_select(0, (idx + k) % self.capacity)
+            y = y + torch.where(m > k, weight * r_k, 0.0)
+            weight = weight * discount
+        last = (idx + m - 1) % self.capacity
+        boot = (1.0 - self.done.index_select(0, last)) * self.target_value.index_select(0, last)
+        return y + discount**m * boot
 
     def state_dict(self) -> dict[str, torch.Tensor]:
         """The filled part only (plain tensors), for checkpoints."""
@@ -185,6 +214,7 @@ class ReplayMemory:
         d["target_value"] = self.target_value[:n].clone()
         d["fixed"] = self.fixed[:n].clone()
         d["fixed_value"] = self.fixed_value[:n].clone()
+        d["steps_left"] = self.steps_left[:n].clone()
         d["pos_size"] = torch.tensor([self.pos, self.size], dtype=torch.int64)
         return d
 
@@ -201,4 +231,6 @@ class ReplayMemory:
         self.target_value[:size] = d["target_value"]
         self.fixed[:size] = d["fixed"]
         self.fixed_value[:size] = d["fixed_value"]
+        # checkpoints from before n-step targets lack it: one-step only (n_step = 1 ignores it)
+        self.steps_left[:size] = d.get("steps_left", torch.ones(size, dtype=torch.int64))
         self.pos, self.size = pos, size

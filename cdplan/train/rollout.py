@@ -10,7 +10,7 @@ decision module scores all active episodes in one forward pass.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -33,6 +33,8 @@ class EpisodeResult:
     time: float
     n_obstacles: int
     v_pref: float
+    #: the robot's distance to its goal (m) at ticks 0..T (recorded with the states)
+    goal_distances: list[float] = field(default_factory=list)
 
     @property
     def terminal(self) -> bool:
@@ -69,12 +71,15 @@ def run_group(
     epsilons: Sequence[float] | None = None,
     generator: torch.Generator | None = None,
     record: bool = True,
+    oracle: bool = False,
 ) -> list[EpisodeResult]:
     """Run ``len(cases)`` episodes (<= ``len(envs)``) together to their ends.
 
     Exactly one of ``module`` (learned policy; epsilon-greedy when ``epsilons`` given, drawing
     from ``generator``) or ``demonstrator="orca"`` (CrowdNav ORCA, ``cfg.il_safety_space``).
     ``record``: keep the causal states (training); validation passes False.
+    ``oracle``: the module's look-ahead gets the obstacles' true next velocities
+    (:func:`next_obstacle_velocities`) instead of assuming constant velocity.
     """
     if (module is None) == (demonstrator is None):
         raise ValueError("run_group: pass exactly one of module or demonstrator")
@@ -92,6 +97,7 @@ def run_group(
     obs = []
     bufs = [history_buffer(spec) for _ in range(n)]
     states: list[list[CausalArrays]] = [[] for _ in range(n)]
+    goal_d: list[list[float]] = [[] for _ in range(n)]
     rewards: list[list[float]] = [[] for _ in range(n)]
     results: list[EpisodeResult | None] = [None] * n
     for i in range(n):
@@ -102,11 +108,13 @@ def run_group(
         if record:
             for i in active:
                 states[i].append(causal_state(spec, obs[i], bufs[i], m_max))
+                goal_d[i].append(_goal_distance(obs[i]))
         else:
             for i in active:
                 bufs[i].begin(obs[i])
         if module is not None:
-            vels = _decide(module, [obs[i] for i in active], [bufs[i] for i in active], m_max)
+            nxt = next_obstacle_velocities([envs[i] for i in active], m_max) if oracle else None
+            vels = _decide(module, [obs[i] for i in active], [bufs[i] for i in active], m_max, nxt)
             if epsilons is not None:
                 u = torch.rand(len(active), generator=generator)
                 rand_a = torch.randint(0, N_ACTIONS, (len(active),), generator=generator)
@@ -124,6 +132,7 @@ def run_group(
             if term or trunc:
                 if record:
                     states[i].append(causal_state(spec, obs[i], bufs[i], m_max))
+                    goal_d[i].append(_goal_distance(obs[i]))
                 results[i] = EpisodeResult(
                     case_index=int(case_indices[i]),
                     states=states[i],
@@ -132,6 +141,7 @@ def run_group(
                     time=float(info["time"]),
                     n_obstacles=int(cases[i].n_obstacles),
                     v_pref=float(cases[i].robot_v_pref),
+                    goal_distances=goal_d[i],
                 )
             else:
                 still.append(i)
@@ -145,10 +155,33 @@ def _spec_of(cfg: TrainConfig):
     return state_spec(cfg.state)
 
 
+def _goal_distance(o) -> float:
+    return float(np.hypot(*(np.asarray(o.goal) - np.asarray(o.robot_pos))))
+
+
+def next_obstacle_velocities(envs: Sequence, m_max: int) -> torch.Tensor:
+    """The obstacles' velocities over the coming step [len(envs), m_max, 2] (0-padded).
+
+    Read from each env's crowd before it steps (:meth:`cdplan.sim.ObstacleCrowd.plan`, which
+    moves nothing, from the same pre-step state the env's ``step`` plans from): exact, since
+    what the obstacles do next does not depend on the robot's coming action. Rows follow the
+    observation's obstacle order, as :func:`cdplan.runtime.pack_inputs` packs them.
+    """
+    out = torch.zeros(len(envs), m_max, 2)
+    for j, env in enumerate(envs):
+        planned = env.crowd.plan(env.robot_pos, env.robot_vel)
+        out[j, : planned.shape[0]] = torch.from_numpy(planned)
+    return out
+
+
 @torch.no_grad()
-def _decide(module: DecisionModule, obs_list, bufs, m_max: int) -> np.ndarray:
+def _decide(
+    module: DecisionModule, obs_list, bufs, m_max: int, next_vel: torch.Tensor | None = None
+) -> np.ndarray:
     """Greedy velocities [n, 2] (float64, world frame) for a batch of observations: the
-    module's ``velocity`` output, packed exactly as :class:`cdplan.runtime.Planner` packs."""
+    module's ``velocity`` output, packed exactly as :class:`cdplan.runtime.Planner` packs
+    (``next_vel``: the oracle look-ahead's next obstacle velocities, or None)."""
     feed = pack_inputs(module.spec, obs_list, histories=bufs, rows=m_max)
-    _, _, velocity = module(*(torch.from_numpy(x) for x in feed.values()))
+    inputs = (torch.from_numpy(x) for x in feed.values())
+    _, _, velocity = module.decide(*inputs, next_obstacle_velocity=next_vel)
     return velocity.numpy().astype(np.float64)

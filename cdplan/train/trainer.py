@@ -21,6 +21,7 @@ of the memory).
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import csv
 import io
@@ -34,7 +35,7 @@ import numpy as np
 import torch
 
 from cdplan.files import atomic_write, atomic_write_json
-from cdplan.runtime import discount
+from cdplan.runtime import DEFAULT_REWARD, RewardConstants, discount
 
 from .causal import CausalArrays
 from .checkpoint import (
@@ -109,7 +110,11 @@ class _Run:
         self.progress = progress
         torch.manual_seed(cfg.seed)
         self.module = DecisionModule(
-            backbone=cfg.backbone, state=cfg.state, dt=cfg.time_step, gamma=cfg.gamma
+            backbone=cfg.backbone,
+            state=cfg.state,
+            dt=cfg.time_step,
+            gamma=cfg.gamma,
+            reward=reward_constants(cfg),
         )
         self.module.eval()
         self.value = self.module.value
@@ -122,9 +127,12 @@ class _Run:
             n_action_lags=len(spec.action_lags),
             max_obstacles=cfg.max_obstacles,
         )
-        self.optimizer = torch.optim.SGD(
-            self.value.parameters(), lr=cfg.rl_lr, momentum=cfg.momentum
-        )
+        if cfg.optimizer == "adam":
+            self.optimizer = torch.optim.Adam(self.value.parameters(), lr=cfg.rl_lr)
+        else:
+            self.optimizer = torch.optim.SGD(
+                self.value.parameters(), lr=cfg.rl_lr, momentum=cfg.momentum
+            )
         self.phase = "il"
         self.episode = 0  # RL episodes done
         self.target_updates = 0
@@ -205,14 +213,27 @@ class _Run:
 
     # -- optimisation ----------------------------------------------------------------------------
     def sgd_step(self, prep: dict[str, torch.Tensor], target: torch.Tensor, optimizer) -> float:
-        """One SGD step of V on prepared causal states (MSE to ``target``)."""
-        pred = self.value.evaluate(*prepared_value_input(prep))
-        loss = torch.nn.functional.mse_loss(pred, target)
+        """One SGD step of V on prepared causal states (MSE to ``target``); the forward pass
+        under bf16 autocast with ``autocast_bf16`` (the loss in float32 either way)."""
+        with _autocast(self.cfg.autocast_bf16):
+            pred = self.value.evaluate(*prepared_value_input(prep))
+        loss = torch.nn.functional.mse_loss(pred.float(), target)
         optimizer.zero_grad(set_to_none=False)
         loss.backward()
         optimizer.step()
         self.value.reapply_constraints()
         return float(loss.detach())
+
+    def td_rewards(self, r: EpisodeResult) -> list[float]:
+        """The rewards the value is trained on: the simulator's (the paper's) plus, with
+        ``progress_kappa`` > 0, the progress term of :meth:`RewardConstants.progress` (the
+        same term the look-ahead adds). The log's ``reward`` column stays the paper's."""
+        reward = self.module.reward
+        if reward.progress_kappa == 0:
+            return r.rewards
+        g = discount(self.cfg.gamma, self.cfg.time_step, r.v_pref)
+        d = r.goal_distances
+        return [x + reward.progress(d[t], d[t + 1], g) for t, x in enumerate(r.rewards)]
 
     def refresh_all_targets(self) -> None:
         self.target.eval()
@@ -236,13 +257,14 @@ class _Run:
                 if not r.terminal:
                     continue
                 self.il_demos["stored"] += 1
-                mc = discounted_returns(r.rewards, cfg.time_step, r.v_pref, cfg.gamma)
+                rewards = self.td_rewards(r)
+                mc = discounted_returns(rewards, cfg.time_step, r.v_pref, cfg.gamma)
                 ds_states.extend(r.states[:-1])
                 ds_values.append(mc)
                 # target values of these slots are filled in by refresh_all_targets below
                 if cfg.demo_targets != "none":
                     fixed = mc if cfg.demo_targets == "mc" else None
-                    self.memory.push_episode(r.states, r.rewards, True, self.value, fixed)
+                    self.memory.push_episode(r.states, rewards, True, self.value, fixed)
             if bar:
                 bar.advance(task, n)
         if ds_states and cfg.il_epochs > 0:
@@ -334,11 +356,14 @@ class _Run:
                 module=self.module,
                 epsilons=eps,
                 generator=self.gen,
+                oracle=cfg.oracle_lookahead,
             )
             for r in results:
                 self.recent.append(_OUTCOME_CODES[r.outcome])
                 if r.terminal or cfg.timeout_episodes == "store":
-                    idx = self.memory.push_episode(r.states, r.rewards, r.terminal, self.value)
+                    idx = self.memory.push_episode(
+                        r.states, self.td_rewards(r), r.terminal, self.value
+                    )
                     if idx is not None:
                         self.target.eval()
                         self.memory.refresh_targets(self.target, idx)
@@ -348,7 +373,10 @@ class _Run:
                     b = self.memory.sample(cfg.batch_size, self.gen)
                     v_pref = b["rpart"][:, 0, RPART_V_PREF]  # of the first state lag
                     g = discount(cfg.gamma, cfg.time_step, v_pref)
-                    y = b["reward"] + (1.0 - b["done"]) * g * b["target_value"]
+                    if cfg.n_step == 1:  # Algorithm 1's target, computed as it always was
+                        y = b["reward"] + (1.0 - b["done"]) * g * b["target_value"]
+                    else:
+                        y = self.memory.n_step_targets(b["index"], cfg.n_step, g)
                     y = torch.where(b["fixed"] > 0.5, b["fixed_value"], y)
                     losses.append(self.sgd_step(b, y, self.optimizer))
             self.episode = e0 + n
@@ -394,6 +422,20 @@ class _Run:
                 if stop_after is not None and self.episode >= stop_after:
                     return False
         return True
+
+
+def reward_constants(cfg: TrainConfig) -> RewardConstants:
+    """The look-ahead's reward constants of a run: the paper's, with ``cfg.progress_kappa``."""
+    if cfg.progress_kappa == 0:
+        return DEFAULT_REWARD
+    return RewardConstants(progress_kappa=cfg.progress_kappa)
+
+
+def _autocast(enabled: bool):
+    """bf16 autocast on the CPU, or nothing at all (not a disabled autocast: bit-identical)."""
+    if not enabled:
+        return contextlib.nullcontext()
+    return torch.autocast("cpu", dtype=torch.bfloat16)
 
 
 def _progress(enabled: bool):

@@ -20,7 +20,10 @@ def test_every_config_field_is_a_generated_option():
     actions = {a.dest: a for a in _train_parser()._actions}
     for f in dataclasses.fields(TrainConfig):
         action = actions[f.name]
-        assert action.option_strings == ["--" + f.name.replace("_", "-")]
+        flag = "--" + f.name.replace("_", "-")
+        # booleans are --flag / --no-flag (cdplan/cli/_dataclass_args.py)
+        negated = ["--no-" + flag[2:]] if f.type in (bool, "bool") else []
+        assert action.option_strings == [flag, *negated]
         assert action.help.startswith(f.metadata["help"].replace("%", "%%")), f.name
         if "choices" in f.metadata:
             assert list(action.choices) == list(f.metadata["choices"]), f.name

@@ -94,6 +94,7 @@ def test_sample_shapes_and_only_filled_slots(value_net):
         "target_value": (64,),
         "fixed": (64,),
         "fixed_value": (64,),
+        "index": (64,),
     }
     assert set(batch["reward"].tolist()) <= {0.0, 1.0, 2.0}
     # An empty slot's reward is 0 too; its prepared state is all zeros, a stored one is not.
