@@ -1,6 +1,8 @@
-"""Trainer hot paths, timed: SGD step (prepared vs raw causal states), batched decision, rollout.
+"""Trainer hot paths, timed: SGD step (prepared vs raw causal states), batched decision, rollout,
+and the SGD cost of one RL episode for the batch layouts and bf16 autocast of the experiments.
 
     python tools/bench_train.py [--repeats 60]
+    python tools/bench_train.py --episode-sgd [--repeats 15]   # only the per-episode SGD cost
 
 Prints medians (ms) and ratios from one run; numbers from a shared machine are noisy, so
 compare ratios printed by the same run. One torch thread, as the trainer uses.
@@ -33,9 +35,14 @@ def main() -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=60, help="timed repetitions per case")
+    ap.add_argument(
+        "--episode-sgd", action="store_true", help="only the per-episode SGD cost table"
+    )
     args = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)
+    if args.episode_sgd:
+        return episode_sgd(args.repeats)
     b, m = 100, 10
     for state in ("noncausal", "causal"):
         module = DecisionModule(backbone="lstm-rl", state=state)
@@ -90,6 +97,75 @@ def main() -> int:
         print(
             f"{state:9s} decision forward (81 candidates, 10 obstacles): 8 robots {t_dec:.2f} ms,"
             f" 1 robot {t_one:.2f} ms (batching x{8 * t_one / t_dec:.2f})"
+        )
+    return 0
+
+
+#: (batches per episode, batch size, bf16 autocast): the paper's 100 x 100 and the experiments.
+EPISODE_LAYOUTS = ((100, 100, False), (25, 400, False), (100, 100, True), (25, 400, True))
+
+
+def _random_prepared(value, n: int, m: int = 10, seed: int = 0):
+    import torch
+
+    from cdplan.train.replay import prepare_raw
+
+    g = torch.Generator().manual_seed(seed)
+    n_l, n_a = len(value.spec.state_lags), len(value.spec.action_lags)
+    robot = torch.randn(n, n_l, 8, generator=g)
+    robot[..., 6], robot[..., 7] = 1.0, 0.3
+    raw = {
+        "robot": robot,
+        "obstacles": torch.randn(n, n_l, m, 5, generator=g) * 2,
+        "mask": (torch.rand(n, n_l, m, generator=g) > 0.45).float(),
+        "actions": torch.randn(n, n_a, 2, generator=g),
+    }
+    return prepare_raw(value, raw)
+
+
+def episode_sgd(repeats: int) -> int:
+    """The SGD work of one RL episode (``batches`` steps of ``batch`` transitions, the
+    trainer's ``sgd_step``) per layout, median over ``repeats`` episodes; then bf16 accuracy:
+    the value of 400 fixed states under autocast vs float32."""
+    import torch
+
+    from cdplan.train import DecisionModule
+    from cdplan.train.replay import prepared_value_input
+    from cdplan.train.trainer import _autocast
+
+    for state in ("noncausal", "causal"):
+        value = DecisionModule(backbone="lstm-rl", state=state).value
+        opt = torch.optim.SGD(value.parameters(), lr=1e-3, momentum=0.9)
+        pool = _random_prepared(value, 400)
+        y = torch.randn(400)
+        base = None
+        for batches, size, bf16 in EPISODE_LAYOUTS:
+            batch = {k: v[:size] for k, v in pool.items()}
+
+            def episode(batch=batch, size=size, batches=batches, bf16=bf16, v=value, o=opt, y=y):
+                for _ in range(batches):
+                    with _autocast(bf16):
+                        pred = v.evaluate(*prepared_value_input(batch))
+                    loss = torch.nn.functional.mse_loss(pred.float(), y[:size])
+                    o.zero_grad()
+                    loss.backward()
+                    o.step()
+                    v.reapply_constraints()
+
+            t = _median_ms(episode, repeats)
+            base = base or t
+            print(
+                f"{state:9s} SGD per episode, {batches:3d} x batch {size:3d}"
+                f"{' bf16' if bf16 else ' fp32'}: {t:7.1f} ms (x{base / t:.2f} vs 100 x 100 fp32)"
+            )
+        with torch.no_grad():
+            fp32 = value.evaluate(*prepared_value_input(pool))
+            with _autocast(True):
+                bf16v = value.evaluate(*prepared_value_input(pool)).float()
+        err = (bf16v - fp32).abs()
+        print(
+            f"{state:9s} bf16 vs fp32 value on 400 states: max |err| {err.max():.2e}, "
+            f"median {err.median():.2e} (values: median |V| {fp32.abs().median():.3f})"
         )
     return 0
 
