@@ -58,14 +58,16 @@ def _unknown_keys(table: str, given: Mapping[str, Any], allowed: Sequence[str]) 
 
 
 def _check_type(where: str, value: Any, kind: type) -> Any:
-    """``value`` as ``kind`` (int, float, str); an int is a valid float, a bool is neither."""
-    ok = (
-        isinstance(value, kind) and not isinstance(value, bool)
-        if kind is not float
-        else isinstance(value, (int, float)) and not isinstance(value, bool)
-    )
+    """``value`` as ``kind`` (int, float, str, bool); an int is a valid float, a bool is only
+    a bool."""
+    if kind is bool:
+        ok = isinstance(value, bool)
+    elif kind is float:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    else:
+        ok = isinstance(value, kind) and not isinstance(value, bool)
     if not ok:
-        names = {int: "an integer", float: "a number", str: "a string"}
+        names = {int: "an integer", float: "a number", str: "a string", bool: "true or false"}
         raise ValueError(f"{where}: expected {names[kind]}, got {value!r}")
     return float(value) if kind is float else value
 

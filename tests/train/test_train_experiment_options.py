@@ -310,3 +310,31 @@ def test_smoke_run_with_each_option(tmp_path, capsys, options):
             assert str(config[flag[2:].replace("-", "_")]) == value
     if "--progress-kappa" in options:
         assert summary["module"]["reward"]["progress_kappa"] == 0.1
+
+
+def test_the_experiment_grid_spec_parses_and_sets_each_option():
+    import importlib.util
+
+    from cdplan.sweep.spec import parse_spec
+
+    root = Path(__file__).resolve().parents[2]
+    spec_file = importlib.util.spec_from_file_location(
+        "train_experiments", root / "tools" / "train_experiments.py"
+    )
+    tool = importlib.util.module_from_spec(spec_file)
+    spec_file.loader.exec_module(tool)
+    kw = {"seeds": None, "states": None, "out": None, "jobs": None, "eval_cases": None}
+    full = parse_spec(tool.spec_data(tool.DEFAULT_SPEC, base=None, **kw))
+    assert len(full.cells) == 66
+    configs = {(c.preset, c.state, c.seed): c.config for c in full.cells}
+    paper = preset("paper", val_every=250)
+    assert configs[("baseline", "causal", 0)] == paper
+    assert configs[("bf16", "noncausal", 1)] == paper.replace(
+        state="noncausal", seed=1, autocast_bf16=True
+    )
+    assert configs[("nstep4", "causal", 2)] == paper.replace(seed=2, n_step=4)
+    small = parse_spec(tool.spec_data(tool.DEFAULT_SPEC, base="smoke", **{**kw, "seeds": [0]}))
+    assert len(small.cells) == 22
+    assert {(c.preset, c.state): c.config for c in small.cells}[("oracle", "causal")] == preset(
+        "smoke", oracle_lookahead=True
+    )

@@ -1,0 +1,237 @@
+r"""The training experiments towards the `fast` preset: run the grid, draw success vs wall time.
+
+Runs ``examples/sweeps/train_experiments.toml`` (each TrainConfig experiment option against the
+`paper` baseline, both states, seeds 0-2) through ``cdplan sweep`` (train, export, evaluate
+each cell; a killed grid continues where it stopped), then reads every cell's ``log.csv``
+validation rows and writes, under ``--results``:
+
+* ``curves.csv``: one row per validation of every cell (preset, state, seed, RL episode,
+  wall time in s, validation success / collision / timeout);
+* ``summary.md`` / ``summary.csv``: per (preset, state) the mean over seeds of the final
+  validation success, its per-seed values, the mean wall time and the test success of the
+  sweep's evaluation;
+* ``curves.png``: validation success against wall time (minutes), one panel per state, one
+  colour per preset, one line per seed.
+
+Usage::
+
+    python tools/train_experiments.py --dry-run            # the cells and their status
+    python tools/train_experiments.py --jobs 2             # the whole grid (hours)
+    python tools/train_experiments.py --base smoke --seeds 0 --eval-cases 10 \
+        --out runs/sweeps/train_experiments-smoke --results results/train_experiments/smoke
+    python tools/train_experiments.py --collect-only       # redraw from finished runs
+
+``--base NAME`` replaces every experiment's base preset (and drops the spec's ``[train]``
+table, which is tuned for `paper`): ``smoke`` proves the pipeline end to end in minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import csv
+import io
+import statistics
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_SPEC = ROOT / "examples" / "sweeps" / "train_experiments.toml"
+CURVE_COLUMNS = ("preset", "state", "seed", "episode", "wall_time", "success", "collision",
+                 "timeout")  # fmt: skip
+
+
+def spec_data(
+    path: Path,
+    *,
+    base: str | None,
+    seeds: list[int] | None,
+    states: list[str] | None,
+    out: str | None,
+    jobs: int | None,
+    eval_cases: int | None,
+) -> dict[str, Any]:
+    """The sweep spec's TOML mapping with the command line's changes applied."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10: the backport, as cdplan.sweep.load_spec
+        import tomli as tomllib
+    with open(path, "rb") as f:
+        data = tomllib.load(f)
+    data = copy.deepcopy(data)
+    if base is not None:
+        for table in data.get("presets", {}).values():
+            table["base"] = base
+        data.pop("train", None)
+    if seeds is not None:
+        data["grid"]["seed"] = seeds
+    if states is not None:
+        data["grid"]["state"] = states
+    if out is not None:
+        data["sweep"]["out"] = out
+    if jobs is not None:
+        data["sweep"]["jobs"] = jobs
+    if eval_cases is not None:
+        data.setdefault("eval", {})["cases"] = eval_cases
+    return data
+
+
+def _rate(x: str) -> float | None:
+    return float(x) if x != "" else None
+
+
+def collect(spec) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """``(curves, summary)`` rows from the cells' run folders (cells without a log skipped)."""
+    import json
+
+    curves: list[dict[str, Any]] = []
+    finals: dict[tuple[str, str], list[tuple[int, float, float, float | None]]] = defaultdict(list)
+    for cell in spec.cells:
+        run = spec.runs_dir / cell.id
+        log = run / "log.csv"
+        if not log.is_file():
+            continue
+        with open(log, newline="") as f:
+            rows = [r for r in csv.DictReader(f) if r["phase"] == "val"]
+        for r in rows:
+            curves.append(
+                {
+                    "preset": cell.preset,
+                    "state": cell.state,
+                    "seed": cell.seed,
+                    "episode": int(r["episode"]),
+                    "wall_time": float(r["wall_time"]),
+                    "success": _rate(r["success_rate"]),
+                    "collision": _rate(r["collision_rate"]),
+                    "timeout": _rate(r["timeout_rate"]),
+                }
+            )
+        summary = run / "summary.json"
+        if not summary.is_file():
+            continue  # unfinished: its curve so far is drawn, no final row
+        s = json.loads(summary.read_text())
+        test = None
+        if (run / "result.json").is_file():
+            test = json.loads((run / "result.json").read_text())["metrics"]["success_rate"]
+            test = test["value"] if isinstance(test, dict) else test
+        val = s["validation"]["success_rate"]
+        finals[(cell.preset, cell.state)].append((cell.seed, val, s["wall_time_s"], test))
+    table = []
+    for (preset, state), runs in finals.items():
+        vals = [v for _, v, _, _ in runs]
+        tests = [t for *_, t in runs if t is not None]
+        table.append(
+            {
+                "preset": preset,
+                "state": state,
+                "seeds": len(runs),
+                "val_success_mean": statistics.fmean(vals),
+                "val_success_per_seed": " ".join(f"{v:.3f}" for v in vals),
+                "wall_time_min_mean": statistics.fmean(w for _, _, w, _ in runs) / 60,
+                "test_success_mean": statistics.fmean(tests) if tests else None,
+            }
+        )
+    return curves, table
+
+
+def _csv_text(rows: list[dict[str, Any]], columns) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def _markdown(table: list[dict[str, Any]]) -> str:
+    def fmt(x: Any) -> str:
+        return "" if x is None else f"{x:.3f}" if isinstance(x, float) else str(x)
+
+    cols = list(table[0]) if table else ["preset"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(fmt(r[c]) for c in cols) + " |" for r in table]
+    return "\n".join(lines) + "\n"
+
+
+def plot(curves: list[dict[str, Any]], presets: list[str], states: list[str]) -> bytes:
+    """The success-vs-wall-time figure as PNG bytes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(states), figsize=(6 * len(states), 4.5), squeeze=False)
+    colours = plt.get_cmap("tab20")
+    for ax, state in zip(axes[0], states, strict=True):
+        for k, preset in enumerate(presets):
+            runs = defaultdict(list)
+            for r in curves:
+                if r["state"] == state and r["preset"] == preset and r["success"] is not None:
+                    runs[r["seed"]].append((r["wall_time"] / 60, r["success"]))
+            for j, (_, pts) in enumerate(sorted(runs.items())):
+                xs, ys = zip(*sorted(pts), strict=True)
+                ax.plot(xs, ys, "-o", ms=3, color=colours(k), label=preset if j == 0 else None)
+        ax.set(title=state, xlabel="wall time (min)", ylabel="validation success", ylim=(0, 1))
+        ax.grid(alpha=0.3)
+    axes[0][-1].legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def main(argv: list[str] | None = None) -> int:
+    sys.path.insert(0, str(ROOT))
+    from cdplan.files import atomic_write
+    from cdplan.sweep.runner import run_sweep, statuses
+    from cdplan.sweep.spec import parse_spec
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--spec", type=Path, default=DEFAULT_SPEC, help="the sweep spec (TOML)")
+    ap.add_argument("--base", help="base preset of every experiment (e.g. smoke)")
+    ap.add_argument("--seeds", type=lambda s: [int(x) for x in s.split(",")], help="e.g. 0,1,2")
+    ap.add_argument("--states", type=lambda s: s.split(","), help="e.g. noncausal,causal")
+    ap.add_argument("--out", help="the sweep's folder (default: the spec's [sweep] out)")
+    ap.add_argument("--jobs", type=int, help="cells at once (default: the spec's)")
+    ap.add_argument("--eval-cases", type=int, help="test cases per obstacle set")
+    ap.add_argument(
+        "--results", type=Path, default=ROOT / "results" / "train_experiments", help="tables"
+    )
+    ap.add_argument("--dry-run", action="store_true", help="list the cells and their status")
+    ap.add_argument("--collect-only", action="store_true", help="tables from finished cells")
+    args = ap.parse_args(argv)
+    data = spec_data(
+        args.spec,
+        base=args.base,
+        seeds=args.seeds,
+        states=args.states,
+        out=args.out,
+        jobs=args.jobs,
+        eval_cases=args.eval_cases,
+    )
+    spec = parse_spec(data, name=args.spec.stem)
+    if args.dry_run:
+        for cell_id, status in statuses(spec).items():
+            print(f"{status:8s} {cell_id}")
+        return 0
+    ok = True
+    if not args.collect_only:
+        ok = run_sweep(spec).ok
+    curves, table = collect(spec)
+    res = args.results
+    res.mkdir(parents=True, exist_ok=True)
+    atomic_write(res / "curves.csv", _csv_text(curves, CURVE_COLUMNS))
+    if table:
+        atomic_write(res / "summary.csv", _csv_text(table, list(table[0])))
+    atomic_write(res / "summary.md", _markdown(table))
+    presets = list(spec.grid["preset"])
+    atomic_write(res / "curves.png", plot(curves, presets, list(spec.grid["state"])))
+    print(_markdown(table))
+    print(f"wrote {res}/curves.csv, summary.md, summary.csv, curves.png")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
