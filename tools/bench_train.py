@@ -131,7 +131,7 @@ def episode_sgd(repeats: int) -> int:
 
     from cdplan.train import DecisionModule
     from cdplan.train.replay import prepared_value_input
-    from cdplan.train.trainer import _autocast
+    from cdplan.train.trainer import sgd_autocast
 
     for state in ("noncausal", "causal"):
         value = DecisionModule(backbone="lstm-rl", state=state).value
@@ -144,7 +144,7 @@ def episode_sgd(repeats: int) -> int:
 
             def episode(batch=batch, size=size, batches=batches, bf16=bf16, v=value, o=opt, y=y):
                 for _ in range(batches):
-                    with _autocast(bf16):
+                    with sgd_autocast(bf16):
                         pred = v.evaluate(*prepared_value_input(batch))
                     loss = torch.nn.functional.mse_loss(pred.float(), y[:size])
                     o.zero_grad()
@@ -160,7 +160,7 @@ def episode_sgd(repeats: int) -> int:
             )
         with torch.no_grad():
             fp32 = value.evaluate(*prepared_value_input(pool))
-            with _autocast(True):
+            with sgd_autocast(True):
                 bf16v = value.evaluate(*prepared_value_input(pool)).float()
         err = (bf16v - fp32).abs()
         print(

@@ -215,7 +215,7 @@ class _Run:
     def sgd_step(self, prep: dict[str, torch.Tensor], target: torch.Tensor, optimizer) -> float:
         """One SGD step of V on prepared causal states (MSE to ``target``); the forward pass
         under bf16 autocast with ``autocast_bf16`` (the loss in float32 either way)."""
-        with _autocast(self.cfg.autocast_bf16):
+        with sgd_autocast(self.cfg.autocast_bf16):
             pred = self.value.evaluate(*prepared_value_input(prep))
         loss = torch.nn.functional.mse_loss(pred.float(), target)
         optimizer.zero_grad(set_to_none=False)
@@ -431,7 +431,7 @@ def reward_constants(cfg: TrainConfig) -> RewardConstants:
     return RewardConstants(progress_kappa=cfg.progress_kappa)
 
 
-def _autocast(enabled: bool):
+def sgd_autocast(enabled: bool):
     """bf16 autocast on the CPU, or nothing at all (not a disabled autocast: bit-identical)."""
     if not enabled:
         return contextlib.nullcontext()

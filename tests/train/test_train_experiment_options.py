@@ -217,7 +217,7 @@ def test_optimizer_choice(tmp_path):
 
 def test_bf16_autocast_runs_the_forward_in_bf16_close_to_fp32(tmp_path):
     from cdplan.train.replay import prepare_raw, prepared_value_input
-    from cdplan.train.trainer import _autocast
+    from cdplan.train.trainer import sgd_autocast
 
     run = _Run(preset("smoke"), tmp_path, progress=False)
     g = torch.Generator().manual_seed(0)
@@ -231,7 +231,7 @@ def test_bf16_autocast_runs_the_forward_in_bf16_close_to_fp32(tmp_path):
     prep = prepare_raw(run.value, raw)
     with torch.no_grad():
         fp32 = run.value.evaluate(*prepared_value_input(prep))
-        with _autocast(True):
+        with sgd_autocast(True):
             bf16 = run.value.evaluate(*prepared_value_input(prep))
     assert fp32.dtype == torch.float32 and bf16.dtype == torch.bfloat16
     err = (bf16.float() - fp32).abs().max().item()
