@@ -52,12 +52,17 @@ def test_fixture_covers_open_space_and_crowds():
     assert int(d["episode_start"].sum()) >= 5 and bool(d["episode_start"][0])
 
 
-@pytest.mark.parametrize("model", MODELS)
-def test_step_replays_the_recorded_decisions(model):
-    if not bundled_model_path(model).is_file():
-        pytest.skip(f"bundled model {model!r} not installed")
+@pytest.fixture(params=MODELS)
+def bundled(request) -> tuple[str, Planner]:
+    """``(name, planner)`` of each bundled model (skipped when not installed)."""
+    if not bundled_model_path(request.param).is_file():
+        pytest.skip(f"bundled model {request.param!r} not installed")
+    return request.param, Planner.load(request.param)
+
+
+def test_step_replays_the_recorded_decisions(bundled):
+    model, planner = bundled
     d, obs = golden_ticks()
-    planner = Planner.load(model)
     actions, velocities, qs = [], [], []
     for start, o in zip(d["episode_start"], obs, strict=True):
         if start:
@@ -74,13 +79,10 @@ def test_step_replays_the_recorded_decisions(model):
     np.testing.assert_allclose(np.array(qs)[inside], d[f"{model}/q"][inside], rtol=0, atol=1e-5)
 
 
-@pytest.mark.parametrize("model", MODELS)
-def test_out_of_range_ticks_see_the_carrot(model):
+def test_out_of_range_ticks_see_the_carrot(bundled):
     """Past the trained distance the command is the graph's decision for the carrot goal."""
-    if not bundled_model_path(model).is_file():
-        pytest.skip(f"bundled model {model!r} not installed")
+    _, planner = bundled
     _, obs = golden_ticks()
-    planner = Planner.load(model)
     r = planner.spec.goal_range_m
     checked = 0
     for o in obs:
