@@ -27,10 +27,13 @@ from ._layout import ROBOT_V_PREF as ROBOT_V_PREF
 from ._layout import ROBOT_VEL as ROBOT_VEL
 from ._layout import ROBOT_VX as ROBOT_VX
 from ._layout import ROBOT_VY as ROBOT_VY
+from ._layout import WALL_RADIUS as WALL_RADIUS
 from ._layout import graph_input_names as graph_input_names
 from ._layout import history_input_names as history_input_names
 from ._layout import history_of as history_of
 from ._layout import lag_suffix as lag_suffix
+from ._layout import nearest_wall_points as nearest_wall_points
+from ._layout import obstacle_rows as obstacle_rows
 from ._layout import pack_inputs as pack_inputs
 from ._layout import write_observation as write_observation
 from ._model_spec import ARENA_GOAL_DISTANCE_M as ARENA_GOAL_DISTANCE_M
@@ -43,6 +46,9 @@ from ._observation import OBSTACLE_COLUMNS as OBSTACLE_COLUMNS
 from ._observation import OBSTACLE_DIM as OBSTACLE_DIM
 from ._observation import ROBOT_COLUMNS as ROBOT_COLUMNS
 from ._observation import ROBOT_DIM as ROBOT_DIM
+from ._observation import WALL_COLUMNS as WALL_COLUMNS
+from ._observation import WALL_DIM as WALL_DIM
+from ._observation import WALL_KEYS as WALL_KEYS
 from ._observation import Observation as Observation
 from ._observation import as_observation as as_observation
 from ._planner import BUNDLED_MODELS as BUNDLED_MODELS

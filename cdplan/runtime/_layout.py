@@ -22,6 +22,14 @@ the cast to float32; velocities, radii, ``v_pref`` and past actions are not chan
 is translation invariant, so this changes no decision in exact arithmetic, and it keeps the
 float32 graph exact far from the world origin (UTM-scale coordinates), where world-frame
 float32 positions would be rounded to metres.
+
+**Static geometry** (docs/runtime.md, "Walls and pillars"). Pillars are obstacle rows with zero
+velocity and need nothing here. Each wall segment of ``Observation.walls`` becomes one extra
+obstacle row after the observation's own rows: the point of the segment nearest to that
+observation's robot, zero velocity, radius ``wall_radius`` (the model spec's
+``static_geometry``; :data:`WALL_RADIUS` = 0 m, the wall's surface). An observation with n
+obstacles and m walls therefore fills n + m rows. Without walls the rows are exactly the
+observation's, so every graph (bundled ones included) takes walls unchanged.
 """
 
 from __future__ import annotations
@@ -47,6 +55,8 @@ OBSTACLE_VEL = slice(OBSTACLE_VX, OBSTACLE_VY + 1)
 #: The inputs of the current tick, in graph order.
 CURRENT_INPUTS = ("robot", "obstacles", "obstacle_mask")
 OUTPUT_NAMES = ("q", "action", "velocity")
+#: Radius (m) of a wall's nearest-point row: 0, the nearest point is the wall's surface.
+WALL_RADIUS = 0.0
 #: Preallocated feed sets kept in a :func:`pack_inputs` cache (one per distinct shape).
 MAX_CACHED_SHAPES = 64
 
@@ -70,31 +80,66 @@ def graph_input_names(spec: StateSpec) -> tuple[str, ...]:
     return CURRENT_INPUTS + history_input_names(spec)
 
 
+def nearest_wall_points(point: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """(m, 2) float64: the point of each segment ``walls`` (m, 4: x1, y1, x2, y2) nearest to
+    ``point`` (2,). A zero-length segment's nearest point is its end point."""
+    a = walls[:, 0:2]
+    ab = walls[:, 2:4] - a
+    len_sq = np.einsum("ij,ij->i", ab, ab)
+    t = np.zeros_like(len_sq)
+    np.divide(np.einsum("ij,ij->i", point - a, ab), len_sq, out=t, where=len_sq > 0.0)
+    np.clip(t, 0.0, 1.0, out=t)
+    return a + ab * t[:, None]
+
+
+def obstacle_rows(obs: Observation, *, wall_radius: float = WALL_RADIUS) -> np.ndarray:
+    """The obstacle rows the graph sees for ``obs``, (n + m, 5) float64, world frame: its
+    obstacles, then one row per wall (nearest point to the robot, zero velocity,
+    ``wall_radius``). Without walls, ``obs.obstacles`` itself."""
+    walls = obs.walls
+    if walls is None or not walls.shape[0]:
+        return obs.obstacles
+    rows = np.zeros((walls.shape[0], OBSTACLE_DIM), dtype=np.float64)
+    rows[:, OBSTACLE_POS] = nearest_wall_points(obs.robot_pos, walls)
+    rows[:, OBSTACLE_RADIUS] = wall_radius
+    return np.concatenate([obs.obstacles, rows])
+
+
+def graph_rows(obs: Observation) -> int:
+    """How many obstacle rows ``obs`` fills (n obstacles + m walls)."""
+    return obs.n_obstacles + obs.n_walls
+
+
 def write_observation(
     robot: np.ndarray,
     obstacles: np.ndarray,
     mask: np.ndarray,
     obs: Observation,
     origin: np.ndarray | None,
+    *,
+    wall_radius: float = WALL_RADIUS,
 ) -> None:
-    """Write ``obs`` into one row: ``robot`` (8,), ``obstacles`` (M, 5), ``mask`` (M,) (M >= n).
+    """Write ``obs`` into one row: ``robot`` (8,), ``obstacles`` (M, 5), ``mask`` (M,)
+    (M >= n + m: its obstacles, then its walls' nearest-point rows, :func:`obstacle_rows`).
 
     Positions are ``obs``'s minus ``origin`` (float64 subtraction, then the cast to the arrays'
-    dtype); ``origin=None`` keeps the world frame. Rows past n are zeroed (arrays are reused).
+    dtype); ``origin=None`` keeps the world frame. Rows past n + m are zeroed (arrays are
+    reused).
     """
-    n = obs.n_obstacles
+    rows = obstacle_rows(obs, wall_radius=wall_radius)
+    n = rows.shape[0]
     if n > obstacles.shape[0]:
         raise ValueError(f"obstacles: expected at most {obstacles.shape[0]} rows, got {n}")
     if origin is None:
         robot[ROBOT_POS] = obs.robot_pos
         robot[ROBOT_GOAL] = obs.goal
-        obstacles[:n] = obs.obstacles
+        obstacles[:n] = rows
     else:
         robot[ROBOT_POS] = obs.robot_pos - origin
         robot[ROBOT_GOAL] = obs.goal - origin
         # float64 subtraction, then the cast to float32 by the assignment
-        obstacles[:n] = obs.obstacles
-        obstacles[:n, OBSTACLE_POS] = obs.obstacles[:, OBSTACLE_POS] - origin
+        obstacles[:n] = rows
+        obstacles[:n, OBSTACLE_POS] = rows[:, OBSTACLE_POS] - origin
     robot[ROBOT_VEL] = obs.robot_vel
     robot[ROBOT_V_PREF] = obs.v_pref
     robot[ROBOT_RADIUS] = obs.radius
@@ -145,6 +190,7 @@ def pack_inputs(
     histories: Sequence[HistoryBuffer] | None = None,
     rows: int | None = None,
     cache: MutableMapping[tuple[int, ...], dict[str, np.ndarray]] | None = None,
+    wall_radius: float = WALL_RADIUS,
 ) -> dict[str, np.ndarray]:
     """The graph inputs (float32, keyed and ordered by :func:`graph_input_names`) for a batch.
 
@@ -154,6 +200,8 @@ def pack_inputs(
     :class:`HistoryBuffer` (after ``begin(obs)``), read with :func:`history_of`. Omit them for
     a spec without history. Each obstacle input is padded (mask 0) to the batch's largest
     count, or to ``rows`` for a fixed-shape graph (``ValueError`` when a row set is longer).
+    Walls become nearest-point rows after the obstacles, radius ``wall_radius`` (m; the model
+    spec's, module docstring), so a row set holds n + m rows.
     Positions are robot-centred (module docstring). ``cache``: a dict the caller owns; arrays
     of a shape seen before are reused from it (no allocation per tick), so the result is only
     valid until the next call with the same cache. ``ValueError`` naming the argument when
@@ -188,9 +236,9 @@ def pack_inputs(
                     f"{name}: expected {b} entries of {want} (the spec's history lags), "
                     f"got {[len(p) for p in got]}"
                 )
-    widths = [_width([o.n_obstacles for o in observations], rows, "obstacles")]
+    widths = [_width([graph_rows(o) for o in observations], rows, "obstacles")]
     for j, k in enumerate(obs_lags):
-        counts = [p[j].n_obstacles for p in past_obs]
+        counts = [graph_rows(p[j]) for p in past_obs]
         widths.append(_width(counts, rows, f"obstacles (history lag {k})"))
     key = (b, *widths)
     feed = cache.get(key) if cache is not None else None
@@ -202,7 +250,7 @@ def pack_inputs(
             cache[key] = feed
     robot, obst, mask = feed["robot"], feed["obstacles"], feed["obstacle_mask"]
     for i, o in enumerate(observations):
-        write_observation(robot[i], obst[i], mask[i], o, o.robot_pos)
+        write_observation(robot[i], obst[i], mask[i], o, o.robot_pos, wall_radius=wall_radius)
     if not history:
         return feed
     lagged = [
@@ -212,7 +260,7 @@ def pack_inputs(
     actions = [feed[f"action_lag{m}"] for m in act_lags]
     for i, o in enumerate(observations):
         for (r_k, o_k, m_k), p in zip(lagged, past_obs[i], strict=True):
-            write_observation(r_k[i], o_k[i], m_k[i], p, o.robot_pos)
+            write_observation(r_k[i], o_k[i], m_k[i], p, o.robot_pos, wall_radius=wall_radius)
         for a, v in zip(actions, past_act[i], strict=True):
             a[i] = v
     return feed

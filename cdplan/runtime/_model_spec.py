@@ -29,6 +29,12 @@ ranges               (version 2, optional) what the model was trained on: ``{"go
                      radius exactly the ``defaults``. The planner refuses observations outside
                      the v_pref and radius ranges and gives far goals a carrot inside the goal
                      distance (docs/runtime.md, "Outside the arena")
+static_geometry      (version 3) how the graph sees walls: ``{"walls": "nearest-point-rows",
+                     "wall_radius": 0.0}``: each wall segment is one obstacle row, its point
+                     nearest to the robot with zero velocity and radius ``wall_radius`` (m),
+                     after the observation's own rows (:func:`cdplan.runtime.pack_inputs`).
+                     Pillars are obstacle rows with zero velocity. Versions 1 and 2: the same
+                     encoding, radius :data:`~cdplan.runtime._layout.WALL_RADIUS`
 ===================  ============================================================================
 
 **Version history.**
@@ -42,6 +48,9 @@ ranges               (version 2, optional) what the model was trained on: ``{"go
   The graph interface is unchanged (the inputs' robot-centred frame is the
   runtime's packing convention, valid for graphs of both versions since they are translation
   invariant).
+* **3**: adds the required ``static_geometry`` block (the wall encoding above). The graph
+  interface is unchanged: walls only add obstacle rows, so version 1 and 2 files load with the
+  same encoding and, without walls, give the same commands as before.
 
 Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._layout`.
 """
@@ -56,14 +65,16 @@ from typing import Any
 import numpy as np
 
 from ._actions import HEADINGS, N_ACTIONS, SPEED_FRACTIONS
-from ._layout import OUTPUT_NAMES, graph_input_names
+from ._layout import OUTPUT_NAMES, WALL_RADIUS, graph_input_names
 from ._reward import DEFAULT_REWARD, RewardConstants
 from ._spec import StateSpec
 
 METADATA_KEY = "cdplan.spec"
 FORMAT_NAME = "cdplan.planner"
-FORMAT_VERSION = 2
-KNOWN_FORMAT_VERSIONS = (1, 2)
+FORMAT_VERSION = 3
+KNOWN_FORMAT_VERSIONS = (1, 2, 3)
+#: The wall encodings this runtime knows (the ``static_geometry`` block's ``walls``).
+WALL_ENCODINGS = ("nearest-point-rows",)
 #: The goal distance every arena-trained model saw: CrowdNav's robot starts at (0, -4) with the
 #: goal at (0, 4), in circle- and square-crossing alike (docs/simulator.md).
 ARENA_GOAL_DISTANCE_M = 8.0
@@ -90,7 +101,11 @@ _TOP_LEVEL_KEYS_V1 = frozenset(
     }
 )
 #: The top-level keys per known format version.
-_TOP_LEVEL_KEYS = {1: _TOP_LEVEL_KEYS_V1, 2: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges"}}
+_TOP_LEVEL_KEYS = {
+    1: _TOP_LEVEL_KEYS_V1,
+    2: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges"},
+    3: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
+}
 #: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
 _ACTION_TOL = 1e-6
 
@@ -141,6 +156,21 @@ def _ranges(block: Any) -> dict[str, Any]:
     return out
 
 
+def _static_geometry(block: Any) -> dict[str, Any]:
+    """``ModelSpec`` keyword arguments from a version-3 ``static_geometry`` block."""
+    where = "model spec 'static_geometry'"
+    unknown = sorted(set(block) - {"walls", "wall_radius"})
+    if unknown:
+        raise ValueError(f"{where}: unknown fields {unknown} (known: walls, wall_radius)")
+    encoding = _require(block, "walls", str, where)
+    if encoding not in WALL_ENCODINGS:
+        raise ValueError(
+            f"{where}: field 'walls' expected one of {list(WALL_ENCODINGS)}, got {encoding!r}"
+        )
+    radius = float(_require(block, "wall_radius", (int, float), where))
+    return {"wall_encoding": encoding, "wall_radius": radius}
+
+
 @dataclass(frozen=True, kw_only=True)
 class ModelSpec:
     """What a planner graph is: backbone, state spec, action set, timing, names, provenance."""
@@ -163,8 +193,22 @@ class ModelSpec:
     v_pref_range: tuple[float, float] | None = None
     #: Trained robot ``radius`` interval (m); None = exactly ``radius``.
     radius_range: tuple[float, float] | None = None
+    #: How the graph sees walls (:data:`WALL_ENCODINGS`; module docstring).
+    wall_encoding: str = WALL_ENCODINGS[0]
+    #: Radius (m) of a wall's nearest-point obstacle row.
+    wall_radius: float = WALL_RADIUS
 
     def __post_init__(self) -> None:
+        if self.wall_encoding not in WALL_ENCODINGS:
+            raise ValueError(
+                f"model spec: static_geometry 'walls' expected one of {list(WALL_ENCODINGS)}, "
+                f"got {self.wall_encoding!r}"
+            )
+        if not (math.isfinite(self.wall_radius) and self.wall_radius >= 0):
+            raise ValueError(
+                f"model spec: static_geometry 'wall_radius' expected a finite number >= 0, "
+                f"got {self.wall_radius}"
+            )
         if not (math.isfinite(self.goal_range_m) and self.goal_range_m > 0):
             raise ValueError(
                 f"model spec: ranges 'goal_distance_m' expected a number > 0, "
@@ -236,6 +280,7 @@ class ModelSpec:
                 "v_pref": [float(x) for x in self.v_pref_interval],
                 "radius": [float(x) for x in self.radius_interval],
             },
+            "static_geometry": {"walls": self.wall_encoding, "wall_radius": self.wall_radius},
         }
 
     def to_json(self) -> str:
@@ -280,6 +325,8 @@ class ModelSpec:
             except ValueError as exc:
                 raise ValueError(f"model spec: {exc}") from None
         ranges = _ranges(d.get("ranges") if version >= 2 else None)
+        if version >= 3:
+            ranges.update(_static_geometry(_require(d, "static_geometry", dict)))
         state = _require(d, "state", dict)
         state_name = _require(state, "name", str, "model spec 'state'")
         spec = StateSpec.from_dict(state)

@@ -13,7 +13,13 @@ v_pref          () or (1,)   float    preferred speed (m/s), >= 0
 radius          () or (1,)   float    robot radius (m), >= 0
 obstacles       (n, 5)       float    rows of px, py (m), vx, vy (m/s), radius (m); n >= 0
 obstacle_mask   (n,)         bool/int optional; 1 = real row, 0 = padding (gymnasium layout)
+walls           (m, 4)       float    optional wall segments x1, y1, x2, y2 (m); m >= 0
+wall_mask       (m,)         bool/int optional; 1 = real wall, 0 = padding (gymnasium layout)
 ==============  ===========  =======  ==================================================
+
+Static geometry: a pillar is an obstacle row with zero velocity; a wall is a line segment of
+``walls`` (default: none). The graph sees each wall as one extra obstacle row, its nearest point
+to the robot (:func:`cdplan.runtime.pack_inputs`, docs/runtime.md "Walls and pillars").
 
 Two layouts are accepted anywhere an observation is taken:
 
@@ -37,6 +43,8 @@ OBSTACLE_COLUMNS = ("px", "py", "vx", "vy", "radius")
 ROBOT_COLUMNS = ("px", "py", "vx", "vy", "gx", "gy", "v_pref", "radius")
 ROBOT_DIM = len(ROBOT_COLUMNS)
 OBSTACLE_DIM = len(OBSTACLE_COLUMNS)
+WALL_COLUMNS = ("x1", "y1", "x2", "y2")
+WALL_DIM = len(WALL_COLUMNS)
 
 #: Keys of the mapping layout (the gymnasium observation), in order.
 OBSERVATION_KEYS = (
@@ -48,6 +56,8 @@ OBSERVATION_KEYS = (
     "obstacles",
     "obstacle_mask",
 )
+#: Optional keys of the mapping layout: static wall segments (present only with walls).
+WALL_KEYS = ("walls", "wall_mask")
 
 #: Field name -> (shape, unit, description); the documentation of the contract as data.
 OBSERVATION_FIELDS: dict[str, tuple[tuple[int | str, ...], str, str]] = {
@@ -58,6 +68,8 @@ OBSERVATION_FIELDS: dict[str, tuple[tuple[int | str, ...], str, str]] = {
     "radius": ((1,), "m", "robot radius, >= 0"),
     "obstacles": (("n", OBSTACLE_DIM), "m, m/s", "px, py, vx, vy, radius per obstacle"),
     "obstacle_mask": (("n",), "-", "1 for a real obstacle row, 0 for padding"),
+    "walls": (("m", WALL_DIM), "m", "x1, y1, x2, y2 per wall segment (optional)"),
+    "wall_mask": (("m",), "-", "1 for a real wall row, 0 for padding (optional)"),
 }
 
 
@@ -89,40 +101,49 @@ def _nonneg_scalar(name: str, value: Any) -> float:
     return x
 
 
-def _masked(value: Any, mask: Any) -> Any:
-    """Keep the rows of the mapping layout's padded ``obstacles`` that ``mask`` marks real."""
+#: name -> (row width, column text, mask name) of the two row fields.
+_ROW_FIELDS = {
+    "obstacles": (OBSTACLE_DIM, "px, py, vx, vy, radius", "obstacle_mask"),
+    "walls": (WALL_DIM, "x1, y1, x2, y2", "wall_mask"),
+}
+
+
+def _masked(name: str, value: Any, mask: Any) -> Any:
+    """Keep the rows of the mapping layout's padded ``name`` rows that ``mask`` marks real."""
     if value is None or mask is None:
         return value
+    dim, _cols, mask_name = _ROW_FIELDS[name]
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"obstacles: expected an (n, 5) array of numbers, got {value!r}") from exc
+        raise ValueError(f"{name}: expected an (n, {dim}) array of numbers, got {value!r}") from exc
     m = np.asarray(mask)
     if arr.ndim < 1 or m.shape != (arr.shape[0],):
         n = arr.shape[0] if arr.ndim >= 1 else 0
-        raise ValueError(f"obstacle_mask: expected shape ({n},) to match obstacles, got {m.shape}")
+        raise ValueError(f"{mask_name}: expected shape ({n},) to match {name}, got {m.shape}")
     return arr[m.astype(bool)]
 
 
-def _obstacles(value: Any) -> np.ndarray:
+def _rows(name: str, value: Any) -> np.ndarray:
+    """A read-only (n, dim) float64 copy of ``obstacles`` or ``walls``, validated."""
+    dim, cols, _mask = _ROW_FIELDS[name]
     if value is None:
-        arr = np.zeros((0, OBSTACLE_DIM), dtype=np.float64)
+        arr = np.zeros((0, dim), dtype=np.float64)
         arr.flags.writeable = False
         return arr
     try:
         arr = np.array(value, dtype=np.float64)  # a copy: the caller may reuse its buffer
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"obstacles: expected an (n, 5) array of numbers, got {value!r}") from exc
+        raise ValueError(f"{name}: expected an (n, {dim}) array of numbers, got {value!r}") from exc
     if arr.ndim == 1 and arr.size == 0:
-        arr = arr.reshape(0, OBSTACLE_DIM)
-    if arr.ndim != 2 or arr.shape[1] != OBSTACLE_DIM:
-        raise ValueError(
-            f"obstacles: expected shape (n, 5) (px, py, vx, vy, radius), got {arr.shape}"
-        )
+        arr = arr.reshape(0, dim)
+    if arr.ndim != 2 or arr.shape[1] != dim:
+        letter = "n" if name == "obstacles" else "m"
+        raise ValueError(f"{name}: expected shape ({letter}, {dim}) ({cols}), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         rows = np.unique(np.nonzero(~np.isfinite(arr))[0]).tolist()
-        raise ValueError(f"obstacles: expected finite values, rows {rows} hold NaN or inf")
-    if np.any(arr[:, 4] < 0):
+        raise ValueError(f"{name}: expected finite values, rows {rows} hold NaN or inf")
+    if name == "obstacles" and np.any(arr[:, 4] < 0):
         rows = np.nonzero(arr[:, 4] < 0)[0].tolist()
         raise ValueError(f"obstacles: radius (column 4) must be >= 0, negative in rows {rows}")
     arr.flags.writeable = False
@@ -136,8 +157,10 @@ class Observation:
     ``Observation(...)`` and :meth:`create` validate alike (``ValueError`` naming the field) and
     copy the arrays: ``robot_pos``, ``robot_vel``, ``goal`` are read-only (2,) float64 arrays,
     ``obstacles`` a read-only ``(n, 5)`` float64 array (px, py, vx, vy, radius) of real rows
-    only, ``v_pref`` and ``radius`` floats. :meth:`create` also takes the mapping layout's
-    ``obstacle_mask`` and has the defaults ``v_pref = 1``, ``radius = 0.3``.
+    only, ``v_pref`` and ``radius`` floats, ``walls`` a read-only ``(m, 4)`` float64 array of
+    wall segments (x1, y1, x2, y2; empty by default). :meth:`create` also takes the mapping
+    layout's ``obstacle_mask`` / ``wall_mask`` and has the defaults ``v_pref = 1``,
+    ``radius = 0.3``.
     """
 
     robot_pos: np.ndarray
@@ -146,6 +169,7 @@ class Observation:
     v_pref: float
     radius: float
     obstacles: np.ndarray
+    walls: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         # Validation lives here, not only in create(), so that no unvalidated observation can
@@ -155,7 +179,8 @@ class Observation:
         object.__setattr__(self, "goal", _vec2("goal", self.goal))
         object.__setattr__(self, "v_pref", _nonneg_scalar("v_pref", self.v_pref))
         object.__setattr__(self, "radius", _nonneg_scalar("radius", self.radius))
-        object.__setattr__(self, "obstacles", _obstacles(self.obstacles))
+        object.__setattr__(self, "obstacles", _rows("obstacles", self.obstacles))
+        object.__setattr__(self, "walls", _rows("walls", self.walls))
 
     @classmethod
     def create(
@@ -168,6 +193,8 @@ class Observation:
         radius: Any = 0.3,
         obstacles: Any = None,
         obstacle_mask: Any = None,
+        walls: Any = None,
+        wall_mask: Any = None,
     ) -> Observation:
         """Validate and build an observation; raises ``ValueError`` naming the bad field."""
         return cls(
@@ -176,12 +203,17 @@ class Observation:
             goal=goal,
             v_pref=v_pref,
             radius=radius,
-            obstacles=_masked(obstacles, obstacle_mask),
+            obstacles=_masked("obstacles", obstacles, obstacle_mask),
+            walls=_masked("walls", walls, wall_mask),
         )
 
     @property
     def n_obstacles(self) -> int:
         return int(self.obstacles.shape[0])
+
+    @property
+    def n_walls(self) -> int:
+        return 0 if self.walls is None else int(self.walls.shape[0])
 
     def robot_vector(self) -> np.ndarray:
         """The robot part as (8,) float64 in :data:`ROBOT_COLUMNS` order."""
@@ -190,17 +222,16 @@ class Observation:
             dtype=np.float64,
         )
 
-    def to_dict(self, max_obstacles: int | None = None) -> dict[str, np.ndarray]:
-        """The mapping layout (float32, obstacles padded to ``max_obstacles`` with a mask)."""
-        n = self.n_obstacles
-        m = n if max_obstacles is None else int(max_obstacles)
-        if m < n:
-            raise ValueError(f"max_obstacles: expected >= {n} (the obstacle count), got {m}")
-        obst = np.zeros((m, OBSTACLE_DIM), dtype=np.float32)
-        obst[:n] = self.obstacles
-        mask = np.zeros((m,), dtype=np.int8)
-        mask[:n] = 1
-        return {
+    def to_dict(
+        self, max_obstacles: int | None = None, *, max_walls: int | None = None
+    ) -> dict[str, np.ndarray]:
+        """The mapping layout (float32, obstacles padded to ``max_obstacles`` with a mask).
+
+        ``walls`` / ``wall_mask`` (padded to ``max_walls``) are included when ``max_walls`` is
+        given or the observation has walls; without either the layout is the wall-free one.
+        """
+        obst, mask = _padded(self.obstacles, max_obstacles, "max_obstacles", "obstacle count")
+        out = {
             "robot_pos": self.robot_pos.astype(np.float32),
             "robot_vel": self.robot_vel.astype(np.float32),
             "goal": self.goal.astype(np.float32),
@@ -209,6 +240,26 @@ class Observation:
             "obstacles": obst,
             "obstacle_mask": mask,
         }
+        if max_walls is not None or self.n_walls:
+            out["walls"], out["wall_mask"] = _padded(
+                self.walls, max_walls, "max_walls", "wall count"
+            )
+        return out
+
+
+def _padded(
+    rows: np.ndarray, size: int | None, option: str, what: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """``rows`` as float32 zero-padded to ``size`` rows, and the int8 mask of the real ones."""
+    n = rows.shape[0]
+    m = n if size is None else int(size)
+    if m < n:
+        raise ValueError(f"{option}: expected >= {n} (the {what}), got {m}")
+    out = np.zeros((m, rows.shape[1]), dtype=np.float32)
+    out[:n] = rows
+    mask = np.zeros((m,), dtype=np.int8)
+    mask[:n] = 1
+    return out, mask
 
 
 def as_observation(obs: Observation | Mapping[str, Any]) -> Observation:
@@ -223,7 +274,8 @@ def as_observation(obs: Observation | Mapping[str, Any]) -> Observation:
     missing = [k for k in ("robot_pos", "robot_vel", "goal") if k not in obs]
     if missing:
         raise ValueError(f"observation: missing required keys {missing}")
-    unknown = sorted(set(obs) - set(OBSERVATION_KEYS))
+    keys = OBSERVATION_KEYS + WALL_KEYS
+    unknown = sorted(set(obs) - set(keys))
     if unknown:
-        raise ValueError(f"observation: unknown keys {unknown}; expected {list(OBSERVATION_KEYS)}")
-    return Observation.create(**{k: obs[k] for k in OBSERVATION_KEYS if k in obs})
+        raise ValueError(f"observation: unknown keys {unknown}; expected {list(keys)}")
+    return Observation.create(**{k: obs[k] for k in keys if k in obs})

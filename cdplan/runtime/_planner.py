@@ -266,6 +266,7 @@ class Planner:
             histories=hist,
             rows=self.spec.fixed_obstacles,
             cache=self._feeds,
+            wall_radius=self.spec.wall_radius,
         )
 
     def _run(self, feed: dict[str, np.ndarray]) -> list[np.ndarray]:
