@@ -13,6 +13,10 @@ ENV_IDS: dict[str, str] = {
     "circle-crossing": "cdplan/CircleCrossing-v0",
     "square-crossing": "cdplan/SquareCrossing-v0",
     "long-route": "cdplan/LongRoute-v0",
+    "open": "cdplan/Open-v0",
+    "pillars": "cdplan/Pillars-v0",
+    "corridor": "cdplan/Corridor-v0",
+    "doorway": "cdplan/Doorway-v0",
 }
 
 #: The scenario names, in listing order (the first is every command's default).

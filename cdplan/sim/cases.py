@@ -8,7 +8,11 @@ Spawning follows CrowdNav's ``CrowdSim`` exactly (``generate_circle_crossing_hum
 ``generate_square_crossing_human``); the robot always starts at ``(0, -circle_radius)`` with goal
 ``(0, circle_radius)``, in both arena scenarios. The *long-route* scenario (not CrowdNav's) puts
 ``route_patches`` circle-crossing patches along a ``route_length`` route with a random heading
-(:func:`sample_case`). The spawn parameters are one :class:`SpawnConfig`.
+(:func:`sample_case`). The geometry families *open*, *pillars*, *corridor* and *doorway* add
+static geometry (wall segments and pillars, :mod:`cdplan.sim.geometry`) and standing
+pedestrians (``v_pref`` 0, goal = start) around a route with a random heading
+(:func:`sample_case`, docs/simulator.md "Geometry scenarios"). The spawn parameters are one
+:class:`SpawnConfig`.
 
 **Seeding scheme.** Case ``i`` of split ``s`` under seed ``S`` is drawn from its own generator,
 ``np.random.default_rng(np.random.SeedSequence([S, SPLIT_IDS[s], i]))`` with
@@ -96,6 +100,34 @@ def _pair(x: Any) -> tuple[float, float]:
 
 #: Route lengths the long-route scenario accepts (m, inclusive).
 ROUTE_LENGTH_RANGE = (20.0, 200.0)
+#: The geometry families (static geometry, standing pedestrians; docs/simulator.md).
+GEOMETRY_SCENARIOS = ("open", "pillars", "corridor", "doorway")
+#: Start-to-goal distance drawn per case (m, uniform), per geometry family.
+ROUTE_DISTANCE_RANGES = {
+    "open": (4.0, 20.0),
+    "pillars": (8.0, 14.0),
+    "corridor": (10.0, 20.0),
+    "doorway": (8.0, 12.0),
+}
+#: Corridor: distance between its two walls (m, uniform); the walls reach this far past the
+#: start and the goal (m).
+CORRIDOR_WIDTH_RANGE = (3.0, 4.0)
+CORRIDOR_OVERHANG = 5.0
+#: Doorway: the gap's width (m, uniform), its centre's offset from the route (m, uniform
+#: within +-), and the wall's half length (m).
+DOOR_GAP_RANGE = (1.2, 1.5)
+DOOR_OFFSET = 1.0
+DOOR_HALF_LENGTH = 6.0
+#: Pillars: radius (m, uniform) and the clearance between two pillars, and between a pillar
+#: and the robot's start or goal, besides their radii (m).
+PILLAR_RADIUS_RANGE = (0.2, 0.5)
+PILLAR_CLEARANCE = 0.8
+#: Open / pillars / doorway: pedestrians start within this distance across the route (m).
+CROWD_HALF_WIDTH = 4.0
+#: A standing pedestrian joins the previous standing one's group with this probability, at
+#: ``2 r + discomfort_dist + U[0, GROUP_SPREAD)`` m from it.
+GROUP_PROB = 0.5
+GROUP_SPREAD = 0.4
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -131,14 +163,21 @@ class SpawnConfig:
     route_patches: int = 3
     """Long-route only: number of crowd patches along the route, an int >= 1; each holds the
     scenario's obstacle count."""
+    pillars: int = 6
+    """Pillars scenario only: number of pillars, an int >= 0 (obstacle rows besides the
+    pedestrians)."""
+    standing_share: float = 0.2
+    """Open, pillars and doorway: probability that a pedestrian stands still (alone or in a
+    group), in [0, 1]."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "route_patches":
+            if f.name in ("route_patches", "pillars"):
+                least = 1 if f.name == "route_patches" else 0
                 ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool)
-                if not ok or value < 1:
-                    raise ValueError(f"route_patches: expected an int >= 1, got {value!r}")
+                if not ok or value < least:
+                    raise ValueError(f"{f.name}: expected an int >= {least}, got {value!r}")
                 object.__setattr__(self, f.name, int(value))
                 continue
             try:
@@ -150,6 +189,8 @@ class SpawnConfig:
                 bound = "> 0" if positive else ">= 0"
                 raise ValueError(f"{f.name}: expected a finite value {bound}, got {value!r}")
             object.__setattr__(self, f.name, x)
+        if self.standing_share > 1:
+            raise ValueError(f"standing_share: expected 0 to 1, got {self.standing_share!r}")
         low, high = ROUTE_LENGTH_RANGE
         if not low <= self.route_length <= high:
             raise ValueError(
@@ -183,7 +224,9 @@ class Case:
     """One episode's initial configuration (world frame, metres, m/s). Immutable and hashable.
 
     Obstacles start at rest. ``obstacle_radii`` and ``obstacle_v_pref`` have one entry per
-    obstacle. Build arrays with :meth:`obstacle_arrays`; serialise with :meth:`to_dict`.
+    obstacle; an obstacle with ``v_pref`` 0 stands still. ``walls`` are static segments
+    ``(x1, y1, x2, y2)`` and ``pillars`` static circles ``(x, y, r)`` (both empty in the arena
+    scenarios). Build arrays with :meth:`obstacle_arrays`; serialise with :meth:`to_dict`.
     """
 
     scenario: str
@@ -195,6 +238,8 @@ class Case:
     obstacle_v_pref: tuple[float, ...]
     robot_radius: float = 0.3
     robot_v_pref: float = 1.0
+    walls: tuple[tuple[float, float, float, float], ...] = ()
+    pillars: tuple[tuple[float, float, float], ...] = ()
     #: Where the case came from, e.g. ``{"seed": 0, "split": "test", "index": 3}`` (not compared).
     origin: dict[str, Any] | None = field(default=None, compare=False, hash=False)
 
@@ -209,16 +254,27 @@ class Case:
             vals.extend(p)
         vals.extend(self.obstacle_radii)
         vals.extend(self.obstacle_v_pref)
+        for name, width in (("walls", 4), ("pillars", 3)):
+            for row in getattr(self, name):
+                if len(row) != width:
+                    raise ValueError(f"{name}: expected rows of {width} numbers, got {row!r}")
+                vals.extend(row)
         if not all(math.isfinite(v) for v in vals):
             raise ValueError("case: expected finite numbers (NaN or inf found)")
-        if self.robot_radius < 0 or any(r < 0 for r in self.obstacle_radii):
+        radii = [*self.obstacle_radii, *(p[2] for p in self.pillars)]
+        if self.robot_radius < 0 or any(r < 0 for r in radii):
             raise ValueError("case: radii must be >= 0")
         if self.robot_v_pref < 0 or any(v < 0 for v in self.obstacle_v_pref):
             raise ValueError("case: v_pref must be >= 0")
 
     @property
     def n_obstacles(self) -> int:
+        """The pedestrians (moving or standing); pillars are :attr:`n_pillars`."""
         return len(self.obstacle_starts)
+
+    @property
+    def n_pillars(self) -> int:
+        return len(self.pillars)
 
     def obstacle_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(starts (n, 2), goals (n, 2), radii (n,), v_pref (n,))`` as new float64 arrays."""
@@ -231,8 +287,9 @@ class Case:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (lists of floats); inverse of :meth:`from_dict`."""
-        return {
+        """JSON-ready dict (lists of floats); inverse of :meth:`from_dict`. ``walls`` and
+        ``pillars`` appear only when the case has them (arena dicts are unchanged)."""
+        out = {
             "scenario": self.scenario,
             "robot_start": list(self.robot_start),
             "robot_goal": list(self.robot_goal),
@@ -244,6 +301,11 @@ class Case:
             "robot_v_pref": self.robot_v_pref,
             "origin": self.origin,
         }
+        if self.walls:
+            out["walls"] = [list(w) for w in self.walls]
+        if self.pillars:
+            out["pillars"] = [list(p) for p in self.pillars]
+        return out
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Case:
@@ -258,6 +320,8 @@ class Case:
                 obstacle_v_pref=tuple(float(v) for v in d["obstacle_v_pref"]),
                 robot_radius=float(d.get("robot_radius", 0.3)),
                 robot_v_pref=float(d.get("robot_v_pref", 1.0)),
+                walls=tuple(tuple(float(x) for x in w) for w in d.get("walls", ())),
+                pillars=tuple(tuple(float(x) for x in p) for p in d.get("pillars", ())),
                 origin=d.get("origin"),
             )
         except (KeyError, TypeError, IndexError) as exc:
@@ -291,11 +355,16 @@ def sample_case(
     (k = 1..K). Each patch draws the obstacle count of pedestrians in turn, like
     circle-crossing around its centre ``c`` (``p = c + R (cos, sin) + noise``, goal
     ``2c - p``, the same rejection against every placed agent), so they cross the route there.
+
+    open, pillars, corridor, doorway: :func:`_sample_geometry` (docs/simulator.md, "Geometry
+    scenarios").
     """
     scenario = check_scenario(scenario)
     low, high = check_obstacles(obstacles)
     cfg = SpawnConfig.build(spawn, **options)
     n = low if low == high else int(rng.integers(low, high + 1))
+    if scenario in GEOMETRY_SCENARIOS:
+        return _sample_geometry(rng, scenario, n, cfg, origin)
     if scenario == "long-route":
         heading = rng.random() * math.pi * 2
         u = (math.cos(heading), math.sin(heading))
@@ -375,6 +444,153 @@ def sample_case(
         obstacle_v_pref=(cfg.obstacle_v_pref,) * total,
         robot_radius=cfg.robot_radius,
         robot_v_pref=cfg.robot_v_pref,
+        origin=origin,
+    )
+
+
+def _uniform(rand: Any, bounds: tuple[float, float]) -> float:
+    return bounds[0] + rand() * (bounds[1] - bounds[0])
+
+
+def _sample_geometry(
+    rng: np.random.Generator,
+    scenario: str,
+    n: int,
+    cfg: SpawnConfig,
+    origin: dict[str, Any] | None,
+) -> Case:
+    """One case of a geometry family, drawn in the route frame and then rotated.
+
+    Draw order (after the obstacle count): the heading ``h ~ U[0, 2pi)``, the start-to-goal
+    distance ``L ~ U(ROUTE_DISTANCE_RANGES[scenario])``, the family's geometry, then the
+    pedestrians one by one. In the route frame the robot goes from ``(-L/2, 0)`` to
+    ``(L/2, 0)``; everything is rotated by ``h`` about the origin at the end.
+
+    * corridor: walls at ``y = +-w/2`` (``w ~ U(CORRIDOR_WIDTH_RANGE)``) from
+      ``x = -L/2 - CORRIDOR_OVERHANG`` to ``L/2 + CORRIDOR_OVERHANG``; every pedestrian walks
+      inside it toward one end (direction +-1 with equal odds), from ``x ~ U[-L/2 - 2,
+      L/2 + 2]`` to ``x = +-U[L/2 - 2, L/2 + 4]`` (and back: round trips);
+    * doorway: a wall across the route at ``x = 0`` from ``y = -DOOR_HALF_LENGTH`` to
+      ``DOOR_HALF_LENGTH`` with a gap of ``U(DOOR_GAP_RANGE)`` centred at ``y ~ U[-DOOR_OFFSET,
+      DOOR_OFFSET]``; the pedestrians start and walk on the goal side (``x`` in ``[1, L/2 + 2]``,
+      ``|y| <= CROWD_HALF_WIDTH``);
+    * pillars: ``spawn.pillars`` circles of radius ``U(PILLAR_RADIUS_RANGE)`` with
+      ``x ~ U[-L/2 + 1.5, L/2 - 1.5]``, ``y ~ U[-3, 3]``, rejected within ``r_i + r_j +
+      PILLAR_CLEARANCE`` of another pillar, the robot's start or its goal;
+    * open and pillars: a walker crosses the route, from ``(x, +-U[2, CROWD_HALF_WIDTH])`` with
+      ``x ~ U[-L/2, L/2]`` to ``(x + U[-2, 2], -y)``.
+
+    In open, pillars and doorway a pedestrian stands still with probability
+    ``spawn.standing_share`` (``v_pref`` 0, goal = start): with probability
+    :data:`GROUP_PROB` next to the previous standing one (a group), else anywhere in the
+    walkers' start region. Every start and goal is rejected within ``r_i + r_j +
+    discomfort_dist`` of a placed agent's start or goal (robot included) or of a pillar.
+    """
+    rand = rng.random
+    heading = rand() * math.pi * 2
+    half = 0.5 * _uniform(rand, ROUTE_DISTANCE_RANGES[scenario])
+    r_new, clear = cfg.obstacle_radius, cfg.discomfort_dist
+    walls: list[tuple[float, float, float, float]] = []
+    pillars: list[tuple[float, float, float]] = []
+    width = 0.0
+    if scenario == "corridor":
+        width = _uniform(rand, CORRIDOR_WIDTH_RANGE)
+        x0, x1 = -half - CORRIDOR_OVERHANG, half + CORRIDOR_OVERHANG
+        walls = [(x0, -width / 2, x1, -width / 2), (x0, width / 2, x1, width / 2)]
+    elif scenario == "doorway":
+        gap = _uniform(rand, DOOR_GAP_RANGE)
+        centre = (rand() * 2 - 1) * DOOR_OFFSET
+        walls = [
+            (0.0, -DOOR_HALF_LENGTH, 0.0, centre - gap / 2),
+            (0.0, centre + gap / 2, 0.0, DOOR_HALF_LENGTH),
+        ]
+    elif scenario == "pillars":
+        ends = [(-half, 0.0), (half, 0.0)]
+        for _ in range(cfg.pillars):
+            for _try in range(_MAX_TRIES):
+                r = _uniform(rand, PILLAR_RADIUS_RANGE)
+                x, y = _uniform(rand, (-half + 1.5, half - 1.5)), _uniform(rand, (-3.0, 3.0))
+                near_end = any(
+                    math.hypot(x - e[0], y - e[1]) < r + cfg.robot_radius + PILLAR_CLEARANCE
+                    for e in ends
+                )
+                if not near_end and all(
+                    math.hypot(x - q[0], y - q[1]) >= r + q[2] + PILLAR_CLEARANCE for q in pillars
+                ):
+                    pillars.append((x, y, r))
+                    break
+            else:
+                raise ValueError(f"pillars: cannot place {cfg.pillars} pillars in {scenario}")
+    pos, goals, radii = [(-half, 0.0)], [(half, 0.0)], [cfg.robot_radius]
+
+    def free(x: float, y: float, points: list[tuple[float, float]]) -> bool:
+        return all(
+            math.hypot(x - q[0], y - q[1]) >= r_new + ra + clear
+            for q, ra in zip(points, radii, strict=True)
+        ) and all(math.hypot(x - q[0], y - q[1]) >= r_new + q[2] + clear for q in pillars)
+
+    def walker() -> tuple[float, float, float, float]:
+        if scenario == "corridor":
+            band = width / 2 - r_new - clear
+            direction = 1.0 if rand() < 0.5 else -1.0
+            px, py = _uniform(rand, (-half - 2, half + 2)), _uniform(rand, (-band, band))
+            gx = direction * _uniform(rand, (half - 2.0, half + 4.0))
+            return px, py, gx, _uniform(rand, (-band, band))
+        if scenario == "doorway":
+            box = ((1.0, half + 2.0), (-CROWD_HALF_WIDTH, CROWD_HALF_WIDTH))
+            return (*(_uniform(rand, b) for b in box), *(_uniform(rand, b) for b in box))  # type: ignore[return-value]
+        side = 1.0 if rand() < 0.5 else -1.0
+        px, py = _uniform(rand, (-half, half)), side * _uniform(rand, (2.0, CROWD_HALF_WIDTH))
+        return px, py, px + _uniform(rand, (-2.0, 2.0)), -py
+
+    def stander(last: tuple[float, float] | None) -> tuple[float, float]:
+        if last is not None and rand() < GROUP_PROB:
+            a = rand() * math.pi * 2
+            d = 2 * r_new + clear + rand() * GROUP_SPREAD
+            return last[0] + d * math.cos(a), last[1] + d * math.sin(a)
+        if scenario == "doorway":
+            return _uniform(rand, (1.0, half + 2.0)), _uniform(
+                rand, (-CROWD_HALF_WIDTH, CROWD_HALF_WIDTH)
+            )
+        return _uniform(rand, (-half, half)), _uniform(rand, (-CROWD_HALF_WIDTH, CROWD_HALF_WIDTH))
+
+    v_prefs: list[float] = []
+    last_standing: tuple[float, float] | None = None
+    for _ in range(n):
+        standing = scenario != "corridor" and rand() < cfg.standing_share
+        for _try in range(_MAX_TRIES):
+            if standing:
+                px, py = stander(last_standing)
+                gx, gy = px, py
+            else:
+                px, py, gx, gy = walker()
+            if free(px, py, pos) and free(px, py, goals) and free(gx, gy, goals):
+                break
+        else:
+            raise ValueError(f"obstacles: cannot place {n} obstacles in {scenario}")
+        if standing:
+            last_standing = (px, py)
+        pos.append((px, py))
+        goals.append((gx, gy))
+        radii.append(r_new)
+        v_prefs.append(0.0 if standing else cfg.obstacle_v_pref)
+    c, s = math.cos(heading), math.sin(heading)
+
+    def rot(x: float, y: float) -> tuple[float, float]:
+        return (float(c * x - s * y), float(s * x + c * y))
+
+    return Case(
+        scenario=scenario,
+        robot_start=rot(*pos[0]),
+        robot_goal=rot(*goals[0]),
+        obstacle_starts=tuple(rot(*p) for p in pos[1:]),
+        obstacle_goals=tuple(rot(*g) for g in goals[1:]),
+        obstacle_radii=tuple(radii[1:]),
+        obstacle_v_pref=tuple(v_prefs),
+        robot_radius=cfg.robot_radius,
+        robot_v_pref=cfg.robot_v_pref,
+        walls=tuple((*rot(w[0], w[1]), *rot(w[2], w[3])) for w in walls),
+        pillars=tuple((*rot(p[0], p[1]), float(p[2])) for p in pillars),
         origin=origin,
     )
 

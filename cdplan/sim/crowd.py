@@ -22,6 +22,11 @@ radius of its goal turns around: its goal becomes the point it started from, so 
 crossing the route for as long as the episode lasts. CrowdNav's obstacles stop at their goal
 (the arena scenarios).
 
+Static geometry (the geometry scenarios' walls and pillars, :mod:`cdplan.sim.geometry`) goes
+into every one of these simulators as RVO2 obstacles (``polygons``), so the pedestrians avoid
+it like CrowdNav's ORCA avoids its obstacles. Pedestrians with ``v_pref`` 0 stand still (their
+own max speed is 0); the others see them as agents at rest.
+
 The env needs the planned velocities *before* the move (for its swept collision check), so it
 calls :meth:`plan` and :meth:`advance` separately; :meth:`step` is the two together.
 """
@@ -31,7 +36,8 @@ from __future__ import annotations
 import numpy as np
 import pyrvo
 
-from .cases import Case
+from .cases import GEOMETRY_SCENARIOS, Case
+from .geometry import add_polygons, rvo_polygons
 
 #: CrowdNav's ORCA parameters (``crowd_sim/envs/policy/orca.py``).
 NEIGHBOR_DIST = 10.0
@@ -43,7 +49,7 @@ RADIUS_MARGIN = 0.01
 #: Max speed CrowdNav's ORCA assumes for the *other* agents of a simulator.
 OTHERS_MAX_SPEED = 1.0
 #: Scenarios whose obstacles walk back and forth (:class:`ObstacleCrowd`'s ``round_trip``).
-ROUND_TRIP_SCENARIOS = frozenset({"long-route"})
+ROUND_TRIP_SCENARIOS = frozenset({"long-route", *GEOMETRY_SCENARIOS})
 
 
 def preferred_velocity(goal_minus_pos: np.ndarray, v_pref: float) -> np.ndarray:
@@ -70,7 +76,8 @@ class ObstacleCrowd:
     ``robot_visible``: whether obstacles see the robot (CrowdNav default: invisible). The robot's
     state is passed to :meth:`plan` / :meth:`step` each tick; ``robot_radius`` is its radius.
     ``round_trip``: obstacles walk back and forth between start and goal (module docstring);
-    default False, CrowdNav's stop at the goal.
+    default False, CrowdNav's stop at the goal. ``polygons``: static RVO2 obstacles (vertex
+    lists, :func:`cdplan.sim.geometry.rvo_polygons`), none by default.
     """
 
     def __init__(
@@ -84,6 +91,7 @@ class ObstacleCrowd:
         robot_visible: bool = False,
         robot_radius: float = 0.3,
         round_trip: bool = False,
+        polygons: list[list[tuple[float, float]]] | None = None,
     ) -> None:
         self.positions = np.array(starts, dtype=np.float64).reshape(-1, 2)
         n = self.positions.shape[0]
@@ -100,13 +108,16 @@ class ObstacleCrowd:
         self.time_step = float(time_step)
         self.robot_visible = bool(robot_visible)
         self.robot_radius = float(robot_radius)
+        #: Static RVO2 obstacles (vertex lists) every simulator holds.
+        self.polygons = list(polygons or [])
         self._build()
 
     @classmethod
     def from_case(
         cls, case: Case, *, time_step: float = 0.25, robot_visible: bool = False
     ) -> ObstacleCrowd:
-        """The case's obstacles; round trips in the scenarios of :data:`ROUND_TRIP_SCENARIOS`."""
+        """The case's obstacles and static geometry; round trips in the scenarios of
+        :data:`ROUND_TRIP_SCENARIOS`."""
         starts, goals, radii, v_pref = case.obstacle_arrays()
         return cls(
             starts,
@@ -117,6 +128,7 @@ class ObstacleCrowd:
             robot_visible=robot_visible,
             robot_radius=case.robot_radius,
             round_trip=case.scenario in ROUND_TRIP_SCENARIOS,
+            polygons=rvo_polygons(case.walls, case.pillars),
         )
 
     @property
@@ -159,6 +171,7 @@ class ObstacleCrowd:
                     (0.0, 0.0),
                 )
                 sim.set_agent_pref_velocity(sim.get_num_agents() - 1, (0.0, 0.0))
+            add_polygons(sim, self.polygons)
             self._sims.append(sim)
             self._order.append(others)
 

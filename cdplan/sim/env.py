@@ -18,10 +18,16 @@ with robot velocity ``v``:
 
 Success and collision end the episode as ``terminated``; a timeout as ``truncated``.
 
-**Time limit.** 25 s in the arena scenarios (CrowdNav's). In long-route it scales with the
-route: ``25 + 1.5 * |goal - start| / v_pref`` s per case (:func:`route_time_limit`), i.e. the
-arena's allowance plus half as long again as driving the route straight. An explicit
-``time_limit`` overrides both.
+**Static geometry** (the geometry scenarios, :mod:`cdplan.sim.geometry`). Pillars are obstacle
+rows with zero velocity after the pedestrians' rows (so the swept check of step 2 covers them);
+walls are the observation's ``walls``, and the robot collides with one when its segment
+``p -> p + v dt`` comes closer than its radius. ``d_min`` (reward and ``min_distance``) is the
+minimum over pedestrians, pillars and walls.
+
+**Time limit.** 25 s in the arena scenarios (CrowdNav's). In long-route and the geometry
+scenarios it scales with the route: ``25 + 1.5 * |goal - start| / v_pref`` s per case
+(:func:`route_time_limit`), i.e. the arena's allowance plus half as long again as driving the
+route straight. An explicit ``time_limit`` overrides both.
 """
 
 from __future__ import annotations
@@ -35,8 +41,16 @@ from gymnasium import spaces
 from ..runtime import DEFAULT_REWARD, goal_reached
 from ..runtime._actions import N_ACTIONS, action_set
 from ..runtime._observation import Observation
-from .cases import Case, SpawnConfig, check_obstacles, check_scenario, sample_case
+from .cases import (
+    GEOMETRY_SCENARIOS,
+    Case,
+    SpawnConfig,
+    check_obstacles,
+    check_scenario,
+    sample_case,
+)
 from .crowd import ObstacleCrowd
+from .geometry import segment_distances
 
 OUTCOMES = ("success", "collision", "timeout")
 COLLISION_CHECKS = ("moving", "crowdnav")
@@ -45,6 +59,10 @@ ACTION_MODES = ("velocity", "discrete")
 ARENA_TIME_LIMIT = 25.0
 #: Long-route allowance per second of straight driving (module docstring).
 ROUTE_TIME_FACTOR = 1.5
+#: Scenarios whose time limit is :func:`route_time_limit` of the case's start-to-goal distance.
+ROUTE_SCENARIOS = frozenset({"long-route", *GEOMETRY_SCENARIOS})
+#: Wall segments per case, per scenario (the observation's ``walls`` padding); 0 elsewhere.
+WALLS_PER_SCENARIO = {"corridor": 2, "doorway": 2}
 
 
 def route_time_limit(route_length: float, v_pref: float) -> float:
@@ -79,11 +97,15 @@ def swept_distances(
 def padding_for(
     scenario: str, obstacles: int | tuple[int, int], spawn: SpawnConfig | None = None
 ) -> int:
-    """The largest obstacle count of a drawn case: the count's upper bound, times
-    ``spawn.route_patches`` in long-route (the count is per patch there)."""
+    """The largest obstacle-row count of a drawn case: the count's upper bound, times
+    ``spawn.route_patches`` in long-route (the count is per patch there), plus
+    ``spawn.pillars`` in pillars (pillars are obstacle rows)."""
     high = check_obstacles(obstacles)[1]
-    if check_scenario(scenario) == "long-route":
+    name = check_scenario(scenario)
+    if name == "long-route":
         return high * (spawn or SpawnConfig()).route_patches
+    if name == "pillars":
+        return high + (spawn or SpawnConfig()).pillars
     return high
 
 
@@ -97,7 +119,9 @@ class CrowdNavEnv(gym.Env):
     * ``obstacles``: an int, or an inclusive ``(low, high)`` range drawn per episode (per
       patch in long-route);
     * ``max_obstacles``: padding size of the observation (default: the largest count, times
-      ``route_patches`` in long-route);
+      ``route_patches`` in long-route, plus ``spawn.pillars`` in pillars);
+    * ``max_walls``: padding size of the observation's ``walls`` (default: the scenario's
+      :data:`WALLS_PER_SCENARIO`; with 0 the observation has no ``walls`` keys, as before);
     * ``robot_visible``: whether obstacles see (and avoid) the robot (default False);
     * ``time_step`` 0.25 s; ``time_limit``: None = the scenario's rule (module docstring);
     * ``spawn``: a :class:`~cdplan.sim.cases.SpawnConfig` (sizes, speeds, geometry). The
@@ -133,6 +157,7 @@ class CrowdNavEnv(gym.Env):
         obstacles: int | tuple[int, int] = 5,
         *,
         max_obstacles: int | None = None,
+        max_walls: int | None = None,
         robot_visible: bool = False,
         time_step: float = 0.25,
         time_limit: float | None = None,
@@ -172,6 +197,16 @@ class CrowdNavEnv(gym.Env):
                 f"max_obstacles: expected >= {high} (the largest obstacle count of a case), "
                 f"got {max_obstacles}"
             )
+        self.max_walls = WALLS_PER_SCENARIO.get(self.scenario, 0)
+        if max_walls is not None:
+            if isinstance(max_walls, bool) or not isinstance(max_walls, (int, np.integer)):
+                raise ValueError(f"max_walls: expected an int >= 0, got {max_walls!r}")
+            if max_walls < self.max_walls:
+                raise ValueError(
+                    f"max_walls: expected >= {self.max_walls} (the walls of a {self.scenario} "
+                    f"case), got {max_walls}"
+                )
+            self.max_walls = int(max_walls)
         for name, value in (
             ("time_step", time_step),
             ("time_limit", 1.0 if time_limit is None else time_limit),
@@ -214,17 +249,20 @@ class CrowdNavEnv(gym.Env):
         inf = np.float32(np.inf)
         obst_low = np.full((m, 5), -inf, dtype=np.float32)
         obst_low[:, 4] = 0.0
-        self.observation_space = spaces.Dict(
-            {
-                "robot_pos": spaces.Box(-inf, inf, (2,), np.float32),
-                "robot_vel": spaces.Box(-inf, inf, (2,), np.float32),
-                "goal": spaces.Box(-inf, inf, (2,), np.float32),
-                "v_pref": spaces.Box(0.0, inf, (1,), np.float32),
-                "radius": spaces.Box(0.0, inf, (1,), np.float32),
-                "obstacles": spaces.Box(obst_low, np.full((m, 5), inf, np.float32), (m, 5)),
-                "obstacle_mask": spaces.Box(0, 1, (m,), np.int8),
-            }
-        )
+        space = {
+            "robot_pos": spaces.Box(-inf, inf, (2,), np.float32),
+            "robot_vel": spaces.Box(-inf, inf, (2,), np.float32),
+            "goal": spaces.Box(-inf, inf, (2,), np.float32),
+            "v_pref": spaces.Box(0.0, inf, (1,), np.float32),
+            "radius": spaces.Box(0.0, inf, (1,), np.float32),
+            "obstacles": spaces.Box(obst_low, np.full((m, 5), inf, np.float32), (m, 5)),
+            "obstacle_mask": spaces.Box(0, 1, (m,), np.int8),
+        }
+        if self.max_walls:
+            w = self.max_walls
+            space["walls"] = spaces.Box(-inf, inf, (w, 4), np.float32)
+            space["wall_mask"] = spaces.Box(0, 1, (w,), np.int8)
+        self.observation_space = spaces.Dict(space)
         if action_mode == "velocity":
             self.action_space = spaces.Box(-self.v_pref, self.v_pref, (2,), np.float32)
         else:
@@ -241,6 +279,9 @@ class CrowdNavEnv(gym.Env):
         self.min_distance = float("inf")
         self.outcome: str | None = None
         self._radius_sum = np.zeros(0, dtype=np.float64)
+        #: The case's pillars as obstacle rows (K, 5: px, py, 0, 0, r) and walls (m, 4).
+        self._pillar_rows = np.zeros((0, 5), dtype=np.float64)
+        self.walls = np.zeros((0, 4), dtype=np.float64)
         self._case_v_pref = self.v_pref
         self._case_radius = self.robot_radius
 
@@ -258,7 +299,7 @@ class CrowdNavEnv(gym.Env):
         """The explicit ``time_limit``, else the scenario's rule (module docstring)."""
         if self._time_limit_option is not None:
             return self._time_limit_option
-        if self.scenario == "long-route":
+        if self.scenario in ROUTE_SCENARIOS:
             return route_time_limit(route_length, v_pref)
         return ARENA_TIME_LIMIT
 
@@ -273,10 +314,15 @@ class CrowdNavEnv(gym.Env):
             case = sample_case(self.np_random, self.scenario, self.obstacles, spawn=self.spawn)
         elif not isinstance(case, Case):
             raise ValueError(f"options['case']: expected a Case, got {type(case).__name__}")
-        if case.n_obstacles > self.max_obstacles:
+        if case.n_obstacles + case.n_pillars > self.max_obstacles:
             raise ValueError(
-                f"options['case']: has {case.n_obstacles} obstacles, more than this env's "
-                f"max_obstacles={self.max_obstacles}"
+                f"options['case']: has {case.n_obstacles + case.n_pillars} obstacles (pillars "
+                f"included), more than this env's max_obstacles={self.max_obstacles}"
+            )
+        if len(case.walls) > self.max_walls:
+            raise ValueError(
+                f"options['case']: has {len(case.walls)} walls, more than this env's "
+                f"max_walls={self.max_walls}"
             )
         self.case = case
         self.crowd = ObstacleCrowd.from_case(
@@ -287,17 +333,22 @@ class CrowdNavEnv(gym.Env):
         self.robot_vel = np.zeros(2, dtype=np.float64)
         self._case_radius = float(case.robot_radius)
         self._case_v_pref = float(case.robot_v_pref)
-        self._radius_sum = self.crowd.radii + self._case_radius
+        self._pillar_rows = np.zeros((case.n_pillars, 5), dtype=np.float64)
+        if case.n_pillars:
+            pillars = np.array(case.pillars, dtype=np.float64)
+            self._pillar_rows[:, 0:2] = pillars[:, 0:2]
+            self._pillar_rows[:, 4] = pillars[:, 2]
+        self.walls = np.array(case.walls, dtype=np.float64).reshape(-1, 4)
+        self._radius_sum = (
+            np.concatenate([self.crowd.radii, self._pillar_rows[:, 4]]) + self._case_radius
+        )
         self._actions = action_set(self._case_v_pref)
         route = float(np.hypot(*(self.goal - self.robot_pos)))
         self.time_limit = self._episode_time_limit(route, self._case_v_pref)
         self.steps = 0
         self.outcome = None
-        if self.crowd.n:
-            d = self.crowd.positions - self.robot_pos
-            self.min_distance = float(np.min(np.hypot(d[:, 0], d[:, 1]) - self._radius_sum))
-        else:
-            self.min_distance = float("inf")
+        at_rest = np.zeros((self.crowd.n, 2))
+        self.min_distance = self._closest(at_rest, np.zeros(2), self.robot_pos, 0.0)
         return self._observation(), self._info()
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
@@ -310,15 +361,9 @@ class CrowdNavEnv(gym.Env):
         crowd = self.crowd
         # 1. obstacles plan from the pre-step state (they see the robot's last velocity).
         planned = crowd.plan(self.robot_pos, self.robot_vel)
-        # 2. swept collision check.
-        if crowd.n:
-            obst_vel = planned if self.collision_check == "moving" else crowd.velocities
-            dist = swept_distances(
-                crowd.positions - self.robot_pos, obst_vel - v, dt, self._radius_sum
-            )
-            d_min = float(dist.min())
-        else:
-            d_min = float("inf")
+        # 2. swept collision check (pillars are rows at rest; walls against the robot's segment).
+        obst_vel = planned if self.collision_check == "moving" else crowd.velocities
+        d_min = self._closest(obst_vel, v, self.robot_pos + v * dt, dt)
         collision = d_min < 0.0
         end = self.robot_pos + v * dt
         # the one arrival rule of the planner, the bridge and the viewer (cdplan.runtime)
@@ -345,6 +390,25 @@ class CrowdNavEnv(gym.Env):
         return self._observation(), float(reward), terminated, truncated, self._info()
 
     # -- helpers ----------------------------------------------------------------------------
+    def _closest(self, obst_vel: np.ndarray, v: np.ndarray, end: np.ndarray, dt: float) -> float:
+        """Smallest surface distance of this step (m): pedestrians moving with ``obst_vel``,
+        pillars at rest, the robot from ``robot_pos`` to ``end`` with velocity ``v``; inf if
+        there is nothing."""
+        crowd = self.crowd
+        assert crowd is not None  # internal: called after reset set it
+        d_min = float("inf")
+        if crowd.n or self._pillar_rows.shape[0]:
+            pos, vel = crowd.positions, obst_vel
+            if self._pillar_rows.shape[0]:
+                pos = np.concatenate([pos, self._pillar_rows[:, 0:2]])
+                vel = np.concatenate([vel, self._pillar_rows[:, 2:4]])
+            dist = swept_distances(pos - self.robot_pos, vel - v, dt, self._radius_sum)
+            d_min = float(dist.min())
+        if self.walls.shape[0]:
+            wall = segment_distances(self.robot_pos, end, self.walls) - self._case_radius
+            d_min = min(d_min, float(wall.min()))
+        return d_min
+
     def _velocity(self, action: Any) -> np.ndarray:
         if self.action_mode == "discrete":
             try:
@@ -378,6 +442,8 @@ class CrowdNavEnv(gym.Env):
         if crowd is None:
             raise RuntimeError("observation: call reset() first")
         obstacles = np.concatenate([crowd.positions, crowd.velocities, crowd.radii[:, None]], 1)
+        if self._pillar_rows.shape[0]:
+            obstacles = np.concatenate([obstacles, self._pillar_rows])
         # The env's state is valid by construction: skip Observation.create's checks (per step).
         return Observation(
             robot_pos=self.robot_pos,
@@ -386,10 +452,12 @@ class CrowdNavEnv(gym.Env):
             v_pref=self._case_v_pref,
             radius=self._case_radius,
             obstacles=obstacles,
+            walls=self.walls,
         )
 
     def _observation(self) -> dict[str, np.ndarray]:
-        return self.observation().to_dict(self.max_obstacles)
+        walls = self.max_walls or None
+        return self.observation().to_dict(self.max_obstacles, max_walls=walls)
 
     def _info(self) -> dict[str, Any]:
         return {"outcome": self.outcome, "min_distance": self.min_distance, "time": self.time}

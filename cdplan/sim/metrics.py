@@ -54,12 +54,15 @@ def discounted_return(rewards: Sequence[float], dt: float, v_pref: float, gamma:
 
 def _env_for(cases: Sequence[Case], env_kwargs: Mapping[str, Any] | None) -> CrowdNavEnv:
     kw = dict(env_kwargs or {})
-    n_max = max((c.n_obstacles for c in cases), default=0)
+    n_max = max((c.n_obstacles + c.n_pillars for c in cases), default=0)
     kw.setdefault("scenario", cases[0].scenario if cases else "circle-crossing")
     # Every episode replays a case: the obstacle spec only sets the padding.
     kw.setdefault("obstacles", 0)
     pad = padding_for(kw["scenario"], kw["obstacles"], kw.get("spawn"))
     kw.setdefault("max_obstacles", max(n_max, pad))
+    walls = max((len(c.walls) for c in cases), default=0)
+    if walls:
+        kw.setdefault("max_walls", walls)
     return CrowdNavEnv(**kw)
 
 

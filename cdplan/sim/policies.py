@@ -25,6 +25,7 @@ from .crowd import (
     TIME_HORIZON_OBST,
     preferred_velocity,
 )
+from .geometry import add_polygons
 
 
 @runtime_checkable
@@ -64,6 +65,15 @@ def unpack(obs: Mapping[str, Any] | Observation):
     )
 
 
+def walls_of(obs: Mapping[str, Any] | Observation) -> np.ndarray:
+    """The wall segments (m, 4) of either layout (none when the mapping has no ``walls``)."""
+    if isinstance(obs, Observation):
+        return obs.walls if obs.walls is not None else np.zeros((0, 4))
+    walls = np.asarray(obs.get("walls", np.zeros((0, 4))), dtype=np.float64).reshape(-1, 4)
+    mask = obs.get("wall_mask")
+    return walls if mask is None else walls[np.asarray(mask).astype(bool)]
+
+
 class StraightPolicy:
     """Straight to the goal at ``v_pref``, slowing within 1 m like CrowdNav's ORCA preferred
     velocity (``goal - position``, capped at ``v_pref``). Ignores obstacles."""
@@ -90,7 +100,9 @@ class ORCAPolicy:
     obstacles' preferred velocities are zero (their goals are unknown), the robot's is
     ``goal - position`` scaled to ``v_pref`` beyond 1 m. Every radius is ``r + 0.01 +
     safety_space`` (CrowdNav adds the safety space to all agents of this simulator). The
-    simulator persists while the obstacle count stays the same (like CrowdNav).
+    observation's walls are RVO2 obstacles of the simulator (pillars are obstacle rows, agents
+    at rest). The simulator persists while the obstacle count and the walls stay the same
+    (like CrowdNav).
     ``time_step`` must equal the env's (0.25 s by default).
     """
 
@@ -122,10 +134,12 @@ class ORCAPolicy:
         self.max_speed = float(max_speed)
         self._sim: pyrvo.RVOSimulator | None = None
         self._n = -1
+        self._walls = b""
 
     def reset(self) -> None:
         self._sim = None
         self._n = -1
+        self._walls = b""
 
     def __call__(self, obs: Mapping[str, Any] | Observation) -> np.ndarray:
         pos, vel, goal, v_pref, radius, obst = unpack(obs)
@@ -133,8 +147,10 @@ class ORCAPolicy:
         pos_t = (float(pos[0]), float(pos[1]))
         vel_t = (float(vel[0]), float(vel[1]))
         rows = obst.tolist()
+        walls = walls_of(obs)
+        key = walls.tobytes()
         sim = self._sim
-        if sim is None or n != self._n:
+        if sim is None or n != self._n or key != self._walls:
             p = self.params
             sim = pyrvo.RVOSimulator(self.time_step, *p, 0.3, self.max_speed)
             sim.add_agent(pos_t, *p, radius + RADIUS_MARGIN + self.safety_space, v_pref, vel_t)
@@ -146,7 +162,8 @@ class ORCAPolicy:
                     self.max_speed,
                     (row[2], row[3]),
                 )
-            self._sim, self._n = sim, n
+            add_polygons(sim, [[(w[0], w[1]), (w[2], w[3])] for w in walls.tolist()])
+            self._sim, self._n, self._walls = sim, n, key
         else:
             sim.set_agent_position(0, pos_t)
             sim.set_agent_velocity(0, vel_t)

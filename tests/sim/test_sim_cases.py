@@ -80,7 +80,7 @@ def test_case_roundtrip_and_validation():
     with pytest.raises(ValueError, match="split"):
         make_cases("circle-crossing", 1, 5, "holdout", 0)
     with pytest.raises(ValueError, match="scenario"):
-        make_cases("corridor", 1, 5, "test", 0)
+        make_cases("ballroom", 1, 5, "test", 0)
 
 
 def test_env_reset_uses_the_same_generator():

@@ -97,7 +97,7 @@ def test_bad_actions_and_options(case_factory):
     with pytest.raises(ValueError, match="action"):
         denv.step(81)
     with pytest.raises(ValueError, match="scenario"):
-        CrowdNavEnv(scenario="corridor")
+        CrowdNavEnv(scenario="ballroom")
     with pytest.raises(ValueError, match="obstacles"):
         CrowdNavEnv(obstacles=(5, 2))
     with pytest.raises(ValueError, match="max_obstacles"):
