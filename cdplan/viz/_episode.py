@@ -15,7 +15,12 @@ The JSON layout (``format = "cdplan-episode"``, ``version = 1``) is what ``cdpla
                  "frames": [{"t": s, "robot_pos": [x, y], "robot_vel": [vx, vy],
                              "robot_alt": z, "obstacles": [[px, py, vx, vy, r], ...],
                              "obstacles_alt": [z, ...] | null, "reward": r,
-                             "perceived_pos": [x, y] | null}, ...]}, ...]}
+                             "perceived_pos": [x, y] | null}, ...]}, ...],
+     "walls": [[x1, y1, x2, y2], ...], "pillars": [[x, y, r], ...]}
+
+``walls`` and ``pillars`` are the case's static geometry (the geometry scenarios); they are
+optional (left out when empty), so files written before them load unchanged. Frames hold only
+the pedestrians; the viewer draws pillars as static cylinders from ``pillars``.
 """
 
 from __future__ import annotations
@@ -248,12 +253,17 @@ class Episode:
     tracks: list[Track]
     case: dict[str, Any] = field(default_factory=dict)
     gamma: float = 0.9
+    #: Static wall segments (m, 4: x1, y1, x2, y2) and pillars (k, 3: x, y, r), metres.
+    walls: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    pillars: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     def __post_init__(self) -> None:
         if not (self.dt > 0 and math.isfinite(self.dt)):
             raise ValueError(f"dt: expected a finite time step > 0 s, got {self.dt}")
         if not self.tracks:
             raise ValueError("tracks: expected at least one track, got none")
+        self.walls = _static_rows("walls", self.walls, 4)
+        self.pillars = _static_rows("pillars", self.pillars, 3)
 
     @property
     def n_ticks(self) -> int:
@@ -272,6 +282,8 @@ class Episode:
             "gamma": self.gamma,
             "case": dict(self.case),
             "tracks": [t.to_json() for t in self.tracks],
+            **({"walls": self.walls.tolist()} if self.walls.shape[0] else {}),
+            **({"pillars": self.pillars.tolist()} if self.pillars.shape[0] else {}),
         }
 
     @classmethod
@@ -290,6 +302,8 @@ class Episode:
                 tracks=[Track.from_json(t) for t in data["tracks"]],
                 case=dict(data.get("case", {})),
                 gamma=float(data.get("gamma", 0.9)),
+                walls=data.get("walls", np.zeros((0, 4))),
+                pillars=data.get("pillars", np.zeros((0, 3))),
             )
         except KeyError as exc:
             raise ValueError(f"episode: missing key {exc.args[0]!r}") from exc
@@ -308,6 +322,23 @@ class Episode:
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise ValueError(f"episode file: {str(p)!r} is not a JSON episode log ({exc})") from exc
         return cls.from_json(data)
+
+
+def _static_rows(name: str, value: Any, width: int) -> np.ndarray:
+    """``value`` as a finite (n, width) float64 array; ``ValueError`` naming ``name``."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"{name}: expected an (n, {width}) array of numbers, got {value!r}"
+        ) from exc
+    if arr.size == 0:
+        arr = arr.reshape(0, width)
+    if arr.ndim != 2 or arr.shape[1] != width:
+        raise ValueError(f"{name}: expected shape (n, {width}), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected finite values (NaN or inf found)")
+    return arr
 
 
 def _finite_or_none(x: float | None) -> float | None:

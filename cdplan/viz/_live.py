@@ -159,5 +159,7 @@ def live_model(
         dt=runners[0].env.unwrapped.time_step,
         tracks=[r.track for r in runners],
         case={**spec.to_json(), "planners": list(planners)},
+        walls=np.array(case.walls, dtype=np.float64).reshape(-1, 4),
+        pillars=np.array(case.pillars, dtype=np.float64).reshape(-1, 3),
     )
     return ViewerModel(episode, runners)

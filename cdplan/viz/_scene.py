@@ -4,7 +4,8 @@ World frame (x, y) maps to viser's (x, y) with z up (metres). Bodies are upright
 their true radius standing on the ground grid; obstacles are one batched mesh (one message moves
 all of them, so 50 stay smooth), trails one line-segment node, velocity arrows one arrow node.
 Every tick's updates go out inside one ``server.atomic()`` block so the browser never shows a
-half-updated frame.
+half-updated frame. Static geometry is drawn once per episode: walls as thin grey boxes along
+their segments, pillars as grey cylinders of their radius (static: no label, arrow or trail).
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ OBSTACLE_COLORS = np.array(
     dtype=np.float64,
 )
 _WHITE = np.array([255.0, 255.0, 255.0])
+#: Colour of static geometry (walls and pillars): grey, unlike any pedestrian.
+STATIC_COLOR = (110, 110, 120)
 _IDENTITY = (1.0, 0.0, 0.0, 0.0)
 
 
@@ -54,6 +57,8 @@ class SceneStyle:
     #: Velocity arrows show where a body will be in this many seconds.
     arrow_seconds: float = 1.0
     trail_thickness: float = 0.06
+    wall_height: float = 1.2
+    wall_thickness: float = 0.08
 
 
 def _unit_cylinder(sections: int = 24) -> tuple[np.ndarray, np.ndarray]:
@@ -124,6 +129,7 @@ class SceneView:
             section_size=1.0,
             shadow_opacity=0.1,
         )
+        self._add_static(episode)
         for k, track in enumerate(episode.tracks):
             self._robot_handles.append(self._add_robot(k, track))
         self.handles["robots"] = self._robot_handles
@@ -142,6 +148,35 @@ class SceneView:
             head_length=0.15,
         )
         self.show(0)
+
+    def _add_static(self, episode: Episode) -> None:
+        """Walls (thin boxes) and pillars (cylinders), under one parent node."""
+        s, st = self.server.scene, self.style
+        self.handles["static"] = s.add_frame(f"{self.root}/static", show_axes=False)
+        walls, pillars = [], []
+        for i, (x1, y1, x2, y2) in enumerate(episode.walls.tolist()):
+            length = max(float(np.hypot(x2 - x1, y2 - y1)), 1e-3)
+            yaw = float(np.arctan2(y2 - y1, x2 - x1))
+            walls.append(
+                s.add_box(
+                    f"{self.root}/static/wall{i}",
+                    color=STATIC_COLOR,
+                    dimensions=(length, st.wall_thickness, st.wall_height),
+                    wxyz=(float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))),
+                    position=((x1 + x2) / 2, (y1 + y2) / 2, st.wall_height / 2),
+                )
+            )
+        for i, (x, y, r) in enumerate(episode.pillars.tolist()):
+            pillars.append(
+                s.add_cylinder(
+                    f"{self.root}/static/pillar{i}",
+                    radius=max(r, 1e-3),
+                    height=st.wall_height,
+                    color=STATIC_COLOR,
+                    position=(x, y, st.wall_height / 2),
+                )
+            )
+        self.handles["walls"], self.handles["pillars"] = walls, pillars
 
     def _add_robot(self, k: int, track: Track) -> dict[str, Any]:
         s, st = self.server.scene, self.style
@@ -246,7 +281,7 @@ class SceneView:
                 h[key].remove()
         for lab in self._obstacle_labels:
             lab.remove()
-        for key in ("grid", "trails", "arrows", "obstacles"):
+        for key in ("grid", "trails", "arrows", "obstacles", "static"):
             node = self.handles.pop(key, None)
             if node is not None:
                 node.remove()
@@ -371,8 +406,13 @@ class SceneView:
 
 
 def _extent(episode: Episode) -> float:
-    """Half-width (m) of a square around the origin that holds every body, plus 1 m."""
+    """Half-width (m) of a square around the origin that holds every body and the static
+    geometry, plus 1 m."""
     m = 1.0
+    if episode.walls.shape[0]:
+        m = max(m, float(np.max(np.abs(episode.walls))))
+    if episode.pillars.shape[0]:
+        m = max(m, float(np.max(np.abs(episode.pillars[:, :2]) + episode.pillars[:, 2:3])))
     for t in episode.tracks:
         m = max(m, float(np.max(np.abs(t.goal))) + t.radius)
         for f in t.frames:
