@@ -1,7 +1,9 @@
 """The CrowdNav-compatible crowd simulator (numpy + RVO2 via ``pyrvo`` + gymnasium).
 
 Importing this package registers the gymnasium ids of :data:`ENV_IDS`
-(``cdplan/CircleCrossing-v0``, ``cdplan/SquareCrossing-v0``, ``cdplan/LongRoute-v0``; or use
+(``cdplan/CircleCrossing-v0``, ``cdplan/SquareCrossing-v0``, ``cdplan/LongRoute-v0`` and the
+geometry families ``cdplan/Open-v0``, ``cdplan/Pillars-v0``, ``cdplan/Corridor-v0``,
+``cdplan/Doorway-v0``; or use
 ``gymnasium.make("cdplan.sim:cdplan/CircleCrossing-v0")`` without importing it first).
 :data:`SCENARIOS` lists the scenario names (the registry is ``cdplan/_scenarios.py``).
 Docs: ``docs/simulator.md``.

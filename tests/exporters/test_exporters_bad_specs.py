@@ -39,7 +39,7 @@ def test_model_without_metadata_is_refused(model_dir, tmp_path):
     [
         (
             lambda d: d.update(format_version=99),
-            r"unknown format version 99; this cdplan understands \[1, 2\]",
+            r"unknown format version 99; this cdplan understands \[1, 2, 3\]",
         ),
         (lambda d: d.update(format="other"), r"field 'format' expected 'cdplan.planner'"),
         (lambda d: d["actions"].update(count=25), "wrong action count: expected 81, got 25"),
