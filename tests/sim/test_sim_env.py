@@ -98,7 +98,7 @@ def test_bad_actions_and_options(case_factory):
     with pytest.raises(ValueError, match=re.escape("action")):
         denv.step(81)
     with pytest.raises(ValueError, match=re.escape("scenario")):
-        CrowdNavEnv(scenario="corridor")
+        CrowdNavEnv(scenario="ballroom")
     with pytest.raises(ValueError, match=re.escape("obstacles")):
         CrowdNavEnv(obstacles=(5, 2))
     with pytest.raises(ValueError, match=re.escape("max_obstacles")):
