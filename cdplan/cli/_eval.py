@@ -18,7 +18,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "the training and validation cases) and print a table per model with 95% bootstrap "
             "intervals and a per-obstacle-count breakdown. Planners run through cdplan.runtime "
             "(the ONNX graph a robot embeds). Episodes run in parallel worker processes over "
-            "chunks of cases; results do not depend on --jobs. Needs the [eval] extra."
+            "chunks of cases; results do not depend on --jobs. --suite NAME runs every family "
+            "of a benchmark suite instead (docs/benchmark.md). Needs the [eval] extra."
         ),
     )
     p.add_argument(
@@ -29,21 +30,36 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "holding model.onnx, or a baseline (orca, straight); LABEL=MODEL sets its label",
     )
     from cdplan._scenarios import SCENARIOS  # the registry; dependency-free
+    from cdplan.eval.suites import SUITES  # dependency-free too
 
+    p.add_argument(
+        "--suite",
+        default=None,
+        metavar="NAME",
+        help=f"run every entry of a benchmark suite ({', '.join(SUITES)}): one table per entry "
+        "(models side by side: success, collision, timeout, nav time, path efficiency, minimum "
+        "separation, 95%% CIs) and a summary; --cases overrides each entry's case count; not "
+        "with --scenario, --obstacles, --attack, --attack-seed or --csv",
+    )
     p.add_argument(
         "--scenario",
         choices=SCENARIOS,
-        default=SCENARIOS[0],
+        default=None,
         help=f"crowd scenario (default {SCENARIOS[0]})",
     )
     p.add_argument(
         "--obstacles",
-        default="1-10",
+        default=None,
         help="obstacle count (5), inclusive range drawn per case (1-10), or a comma list of "
         "them with one test set each (1,2,...,10 or 1-4,6-13); set j of a list uses case "
         "indices [j*CASES, (j+1)*CASES) so the sets are independent (default 1-10)",
     )
-    p.add_argument("--cases", type=int, default=500, help="test cases per set (default 500)")
+    p.add_argument(
+        "--cases",
+        type=int,
+        default=None,
+        help="test cases per set (default 500; with --suite: each entry's own, 500 in world)",
+    )
     p.add_argument("--seed", type=int, default=0, help="test-set seed (split 'test'; default 0)")
     p.add_argument(
         "--attack",
@@ -85,6 +101,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--csv", type=Path, default=None, help="write one row per model, set and obstacle count"
+    )
+    p.add_argument(
+        "--markdown",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="with --suite: write the summary and the per-entry tables as markdown",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -147,7 +170,27 @@ def _csv_rows(results: dict[str, Any]) -> list[list[Any]]:
     return rows
 
 
+#: Options that fix one test set, refused with --suite (each entry fixes its own).
+SET_OPTIONS = (
+    ("--scenario", "scenario"),
+    ("--obstacles", "obstacles"),
+    ("--attack", "attack"),
+    ("--attack-seed", "attack_seed"),
+    ("--csv", "csv"),
+)
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.suite is not None:
+        return run_suite(args)
+    if args.markdown is not None:
+        raise ValueError("--markdown: only with --suite")
+    if args.scenario is None:
+        from cdplan._scenarios import SCENARIOS
+
+        args.scenario = SCENARIOS[0]
+    args.obstacles = "1-10" if args.obstacles is None else args.obstacles
+    args.cases = 500 if args.cases is None else args.cases
     check_min(args.cases, 1, flag="--cases")
     check_min(args.seed, 0, flag="--seed")
     check_min(args.jobs, 1, flag="--jobs")
@@ -233,4 +276,75 @@ def run(args: argparse.Namespace) -> int:
     if args.csv is not None:
         write_csv_atomic(args.csv, CSV_HEADER, _csv_rows(results))
         console.print(f"wrote {args.csv}")
+    return 0
+
+
+def run_suite(args: argparse.Namespace) -> int:
+    """``cdplan eval MODEL ... --suite NAME``: every entry of the suite (cdplan.eval.suites)."""
+    from cdplan.eval.suites import suite_entries
+
+    suite_entries(args.suite)  # an unknown name fails before any other check
+    for flag, name in SET_OPTIONS:
+        if getattr(args, name) is not None:
+            raise ValueError(f"{flag}: not with --suite (each suite entry fixes its own)")
+    check_min(args.seed, 0, flag="--seed")
+    check_min(args.jobs, 1, flag="--jobs")
+    check_min(args.bootstrap, 1, flag="--bootstrap")
+    check_output_file(args.json, flag="--json")
+    check_output_file(args.markdown, flag="--markdown")
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from cdplan.eval.models import resolve_models
+    from cdplan.eval.runner import EpisodeCache
+    from cdplan.eval.suites import (
+        entry_table,
+        suite_markdown,
+        suite_result,
+        suite_sets,
+        summary_table,
+    )
+    from cdplan.files import atomic_write, atomic_write_json
+
+    sets, notes = suite_sets(args.suite, cases=args.cases, seed=args.seed)
+    console = Console()
+    for note in notes:
+        console.print(note, markup=False, highlight=False, soft_wrap=True)
+    if not sets:
+        raise ValueError(f"--suite: no entry of {args.suite!r} has a registered scenario")
+    models = resolve_models(args.models)
+    result = suite_result(
+        args.suite,
+        models,
+        sets,
+        notes=notes,
+        jobs=args.jobs,
+        progress=not args.no_progress,
+        cache=None if args.cache is None else EpisodeCache(args.cache),
+        n_resamples=args.bootstrap,
+    )
+
+    def show(title: str, header: list[str], rows: list[list[str]]) -> None:
+        t = Table(title=title)
+        for i, col in enumerate(header):
+            t.add_column(col, justify="left" if i == 0 else "right")
+        for row in rows:
+            t.add_row(*row)
+        console.print(t)
+
+    for s in sets:
+        show(
+            f"{s.label}: {s.scenario}, obstacles {s.to_dict()['obstacles']}, test seed "
+            f"{s.seed} (value [95% CI])",
+            *entry_table(result, s.label),
+        )
+    show(f"suite {args.suite}: success rate [95% CI]", *summary_table(result))
+    console.print(f"wall time {result['wall_time_s']:.1f} s ({result['settings']['jobs']} jobs)")
+    if args.json is not None:
+        atomic_write_json(args.json, result)
+        console.print(f"wrote {args.json}")
+    if args.markdown is not None:
+        atomic_write(args.markdown, suite_markdown(result))
+        console.print(f"wrote {args.markdown}")
     return 0

@@ -8,5 +8,6 @@ Modules: :mod:`~cdplan.eval.models` (what a MODEL argument names), :mod:`~cdplan
 result), :mod:`~cdplan.eval.summary`, :mod:`~cdplan.eval.stats`, :mod:`~cdplan.eval.paper` (the
 paper's numbers), :mod:`~cdplan.eval.protocols` (the named presets), :mod:`~cdplan.eval.runs`
 (training-run convention), :mod:`~cdplan.eval.reproduce` (``cdplan reproduce``),
-:mod:`~cdplan.eval.figures`. Docs: docs/reproduction.md.
+:mod:`~cdplan.eval.figures`, :mod:`~cdplan.eval.suites` (``cdplan eval --suite``, the benchmark
+suites). Docs: docs/reproduction.md, docs/benchmark.md.
 """

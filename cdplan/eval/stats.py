@@ -104,10 +104,19 @@ def _mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
     return np.mean(x, axis=axis)
 
 
-def _nav_time(success: np.ndarray, time: np.ndarray, axis: int = -1) -> np.ndarray:
-    count = np.sum(success, axis=axis)
+def masked_mean(mask: np.ndarray, x: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Mean of ``x`` where ``mask`` is 1 (mask 0/1, ``x`` finite everywhere), NaN where the mask
+    is all 0; a vectorised :func:`bootstrap_ci` statistic over paired ``(mask, x)``: e.g. nav
+    time = the mean time of the successful episodes of each resample."""
+    count = np.sum(mask, axis=axis)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(count > 0, np.sum(success * time, axis=axis) / count, np.nan)
+        return np.where(count > 0, np.sum(mask * x, axis=axis) / count, np.nan)
+
+
+def low_quantile(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The 5th percentile of ``x`` (numpy's linear interpolation); a :func:`bootstrap_ci`
+    statistic (e.g. the near-miss tail of the minimum separation)."""
+    return np.quantile(x, 0.05, axis=axis)
 
 
 def metric_cis(
@@ -135,7 +144,7 @@ def metric_cis(
         "collision_rate": bootstrap_ci(collision, _mean, **kw),
         "timeout_rate": bootstrap_ci(timeout, _mean, **kw),
         "failure_rate": bootstrap_ci(collision + timeout, _mean, **kw),
-        "nav_time": bootstrap_ci((success, time), _nav_time, **kw) if success.any() else None,
+        "nav_time": bootstrap_ci((success, time), masked_mean, **kw) if success.any() else None,
         "reward": bootstrap_ci(reward, _mean, **kw),
     }
 

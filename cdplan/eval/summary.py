@@ -4,6 +4,7 @@ The metric keys are ``cdplan sim``'s (:func:`cdplan.sim.summarize`): ``cases``,
 ``success_rate``, ``collision_rate``, ``timeout_rate``, ``nav_time`` (mean time of successful
 episodes, s; None without any), ``reward`` (mean discounted return); plus ``failure_rate``
 (collision + timeout, the paper's "failure") and ``ci95`` (bootstrap over cases).
+:func:`suite_metrics` adds the benchmark suite's path efficiency and minimum separation.
 """
 
 from __future__ import annotations
@@ -11,7 +12,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from .stats import N_RESAMPLES, metric_cis
+import numpy as np
+
+from .stats import N_RESAMPLES, bootstrap_ci, low_quantile, masked_mean, metric_cis
 
 Record = Mapping[str, Any]
 
@@ -48,6 +51,51 @@ def summarize_records(
     if breakdown:
         out["by_obstacles"] = by_obstacles(records)
     return out
+
+
+def suite_metrics(
+    records: Sequence[Record], *, ci_seed: int = 0, n_resamples: int = N_RESAMPLES
+) -> dict[str, Any]:
+    """Path efficiency and minimum separation of episode records, with 95% bootstrap intervals.
+
+    * ``path_efficiency``: per successful episode, the straight-line time
+      ``straight_distance / v_pref`` (s) over the time taken (s); the mean over successes. 1 is a
+      straight drive at full speed; it can exceed 1 slightly, since arrival counts within the
+      robot radius of the goal. Episodes without ``straight_distance`` / ``v_pref`` (records
+      from before those fields) are left out; None without any.
+    * ``min_separation`` / ``min_separation_p5``: the mean and the 5th percentile over episodes
+      of the episode's smallest robot-obstacle surface distance (m; negative in a collision),
+      over the episodes that have obstacles; None without any.
+
+    ``ci95``: percentile bootstrap over cases (seed ``ci_seed``); the efficiency resamples every
+    case and averages the successes of each resample (as nav time does).
+    """
+    success = np.array([r["outcome"] == "success" for r in records], dtype=np.float64)
+    eff = np.zeros(len(records), dtype=np.float64)
+    for i, r in enumerate(records):
+        d, v = r.get("straight_distance"), r.get("v_pref")
+        if success[i] and d is not None and v and float(r["time"]) > 0:
+            eff[i] = float(d) / float(v) / float(r["time"])
+        else:
+            success[i] = 0.0  # not a success with a straight-line reference: not averaged
+    sep = np.array(
+        [float(r["min_distance"]) for r in records if r.get("min_distance") is not None],
+        dtype=np.float64,
+    )
+    sep = sep[np.isfinite(sep)]
+    kw = {"n_resamples": n_resamples, "seed": ci_seed}
+    have_eff = bool(success.any())
+    ci = {
+        "path_efficiency": bootstrap_ci((success, eff), masked_mean, **kw) if have_eff else None,
+        "min_separation": bootstrap_ci(sep, np.mean, **kw),
+        "min_separation_p5": bootstrap_ci(sep, low_quantile, **kw),
+    }
+    return {
+        "path_efficiency": float(masked_mean(success, eff)) if have_eff else None,
+        "min_separation": float(np.mean(sep)) if sep.size else None,
+        "min_separation_p5": float(low_quantile(sep)) if sep.size else None,
+        "ci95": {k: None if v is None else list(v) for k, v in ci.items()},
+    }
 
 
 def training_seeds(spec: Mapping[str, Any] | None) -> dict[str, Any] | None:

@@ -2,7 +2,9 @@
 
 Per episode: outcome, time (s; the env time at the end), discounted reward
 ``sum_t gamma^(t * dt * v_pref) * r_t`` (t = 0, 1, ... the step index, gamma 0.9), the episode's
-minimum surface-to-surface separation, the obstacle count and the robot's path length.
+minimum surface-to-surface separation, the obstacle count, the robot's path length, and the
+straight-line start-to-goal distance and preferred speed (their ratio is the time a straight
+drive would take: the path-efficiency reference of ``cdplan eval --suite``).
 :func:`summarize`: success / collision / timeout rates, ``nav_time`` (mean time over successful
 episodes; None when there are none) and ``reward`` (mean discounted reward over all episodes).
 """
@@ -27,7 +29,11 @@ GAMMA = 0.9
 
 @dataclass(frozen=True)
 class EpisodeRecord:
-    """One episode's result. ``min_distance`` is inf for an episode without obstacles."""
+    """One episode's result. ``min_distance`` is inf for an episode without obstacles.
+
+    ``straight_distance`` (m, ``|goal - start|``) and ``v_pref`` (m/s, the robot's) default to
+    None so that records written before they existed still load.
+    """
 
     case_index: int
     outcome: str
@@ -37,6 +43,8 @@ class EpisodeRecord:
     n_obstacles: int
     path_length: float
     steps: int
+    straight_distance: float | None = None
+    v_pref: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (an infinite ``min_distance`` becomes None)."""
@@ -120,6 +128,10 @@ def run_episode(
         n_obstacles=base.case.n_obstacles,
         path_length=path,
         steps=len(rewards),
+        straight_distance=float(
+            np.hypot(*np.subtract(base.case.robot_goal, base.case.robot_start))
+        ),
+        v_pref=float(base.case.robot_v_pref),
     )
 
 
