@@ -9,6 +9,16 @@ from typing import Any
 from ._checks import check_min, check_output_file
 
 
+class _Given(argparse.Action):
+    """``store``, and remember in ``namespace.given`` that the option was given: ``--suite``
+    refuses the single-set options and replaces the entries' case counts only when asked, while
+    the defaults stay as they are for ``cdplan eval`` without ``--suite``."""
+
+    def __call__(self, parser: Any, namespace: Any, values: Any, option_string: Any = None) -> None:
+        setattr(namespace, self.dest, values)
+        namespace.given = namespace.given | {self.dest}
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "eval",
@@ -41,15 +51,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "separation, 95%% CIs) and a summary; --cases overrides each entry's case count; not "
         "with --scenario, --obstacles, --attack, --attack-seed or --csv",
     )
+    p.set_defaults(given=frozenset())
     p.add_argument(
         "--scenario",
         choices=SCENARIOS,
-        default=None,
+        default=SCENARIOS[0],
+        action=_Given,
         help=f"crowd scenario (default {SCENARIOS[0]})",
     )
     p.add_argument(
         "--obstacles",
-        default=None,
+        default="1-10",
+        action=_Given,
         help="obstacle count (5), inclusive range drawn per case (1-10), or a comma list of "
         "them with one test set each (1,2,...,10 or 1-4,6-13); set j of a list uses case "
         "indices [j*CASES, (j+1)*CASES) so the sets are independent (default 1-10)",
@@ -57,13 +70,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--cases",
         type=int,
-        default=None,
+        default=500,
+        action=_Given,
         help="test cases per set (default 500; with --suite: each entry's own, 500 in world)",
     )
     p.add_argument("--seed", type=int, default=0, help="test-set seed (split 'test'; default 0)")
     p.add_argument(
         "--attack",
         default=None,
+        action=_Given,
         metavar="P,DELTA",
         help="position attack (paper eq. 9): with probability P per tick the robot position the "
         "planner sees is replaced by a uniform sample within +-DELTA m per axis; P as 0.1 or "
@@ -73,6 +88,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--attack-seed",
         type=int,
         default=None,
+        action=_Given,
         help="seed of the attack streams (episode i uses SeedSequence([seed, i])); default: --seed",
     )
     p.add_argument(
@@ -100,7 +116,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--json", type=Path, default=None, help="write the results and every episode as JSON"
     )
     p.add_argument(
-        "--csv", type=Path, default=None, help="write one row per model, set and obstacle count"
+        "--csv",
+        type=Path,
+        default=None,
+        action=_Given,
+        help="write one row per model, set and obstacle count",
     )
     p.add_argument(
         "--markdown",
@@ -185,12 +205,6 @@ def run(args: argparse.Namespace) -> int:
         return run_suite(args)
     if args.markdown is not None:
         raise ValueError("--markdown: only with --suite")
-    if args.scenario is None:
-        from cdplan._scenarios import SCENARIOS
-
-        args.scenario = SCENARIOS[0]
-    args.obstacles = "1-10" if args.obstacles is None else args.obstacles
-    args.cases = 500 if args.cases is None else args.cases
     check_min(args.cases, 1, flag="--cases")
     check_min(args.seed, 0, flag="--seed")
     check_min(args.jobs, 1, flag="--jobs")
@@ -285,7 +299,7 @@ def run_suite(args: argparse.Namespace) -> int:
 
     suite_entries(args.suite)  # an unknown name fails before any other check
     for flag, name in SET_OPTIONS:
-        if getattr(args, name) is not None:
+        if name in args.given:
             raise ValueError(f"{flag}: not with --suite (each suite entry fixes its own)")
     check_min(args.seed, 0, flag="--seed")
     check_min(args.jobs, 1, flag="--jobs")
@@ -307,7 +321,8 @@ def run_suite(args: argparse.Namespace) -> int:
     )
     from cdplan.files import atomic_write, atomic_write_json
 
-    sets, notes = suite_sets(args.suite, cases=args.cases, seed=args.seed)
+    cases = args.cases if "cases" in args.given else None
+    sets, notes = suite_sets(args.suite, cases=cases, seed=args.seed)
     console = Console()
     for note in notes:
         console.print(note, markup=False, highlight=False, soft_wrap=True)

@@ -73,6 +73,8 @@ def test_duplicate_blocks_are_refused(monkeypatch):
         (["--suite", "wrld"], "--suite: expected one of ['world'], got 'wrld'"),
         (["--suite", "world", "--obstacles", "5"], "--obstacles: not with --suite (each suite "),
         (["--suite", "world", "--csv", "x.csv"], "--csv: not with --suite (each suite entry "),
+        (["--suite", "world", "--attack-seed", "0"], "--attack-seed: not with --suite (each "),
+        (["--suite", "world", "--scenario", "circle-crossing"], "--scenario: not with --suite "),
         (["--markdown", "x.md"], "--markdown: only with --suite"),
     ],
 )
