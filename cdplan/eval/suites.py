@@ -106,18 +106,17 @@ WORLD: tuple[SuiteEntry, ...] = (
         note="40 m route, three patches of 5 (goal beyond the 8 m arena)",
     ),
     SuiteEntry(
-        label="open (long-route 0)",
+        label="long-route 0",
         scenario="long-route",
         obstacles=0,
         block=5,
-        note="open space: a 40 m route without obstacles (stand-in until 'open' lands)",
+        note="a 40 m route in open space",
     ),
-    # TODO(lead): the families being added to cdplan/_scenarios.py. They are skipped, with a
-    # printed note, until their scenario is registered; check each obstacle spec when it lands.
-    SuiteEntry(label="open 0", scenario="open", obstacles=0, block=6, note="open-space family"),
-    SuiteEntry(label="pillars 1-10", scenario="pillars", obstacles=(1, 10), block=7, note="TODO"),
-    SuiteEntry(label="corridor 1-10", scenario="corridor", obstacles=(1, 10), block=8, note="TODO"),
-    SuiteEntry(label="doorway 1-10", scenario="doorway", obstacles=(1, 10), block=9, note="TODO"),
+    SuiteEntry(label="open 0", scenario="open", obstacles=0, block=6, note="open space, 4-20 m"),
+    SuiteEntry(label="open 1-10", scenario="open", obstacles=(1, 10), block=10),
+    SuiteEntry(label="pillars 1-10", scenario="pillars", obstacles=(1, 10), block=7),
+    SuiteEntry(label="corridor 1-10", scenario="corridor", obstacles=(1, 10), block=8),
+    SuiteEntry(label="doorway 1-10", scenario="doorway", obstacles=(1, 10), block=9),
 )
 
 #: Suite name -> entries, in table order.

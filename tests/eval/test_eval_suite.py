@@ -8,6 +8,7 @@ import re
 import numpy as np
 import pytest
 
+from cdplan._scenarios import SCENARIOS
 from cdplan.cli import main
 from cdplan.eval import suites
 from cdplan.eval.suites import BLOCK_CASES, ENTRY_KEYS, SuiteEntry, suite_sets
@@ -20,7 +21,7 @@ TINY = (
 )
 SKIP_NOTE = (
     "suite tiny: skipping 'nowhere': scenario 'no-such-family' is not registered "
-    "(registered: circle-crossing, square-crossing, long-route)"
+    f"(registered: {', '.join(SCENARIOS)})"
 )
 
 
