@@ -23,13 +23,24 @@ Command = tuple[int, tuple[float, ...]]
 class Autopilot(Protocol):
     """The flavor-specific facts the bridge's fly sequence needs."""
 
-    flavor: str
-    #: the mode the bridge commands in ("OFFBOARD", "GUIDED"); leaving it is a pilot takeover
-    mode_label: str
-    #: stream zero-velocity setpoints before and during the mode switch and arming
-    streams_during_setup: bool
-    #: take off with MAV_CMD_NAV_TAKEOFF (else: climb with velocity setpoints)
-    takeoff_command: bool
+    # Read-only properties (not plain attributes): the implementations are frozen dataclasses.
+    @property
+    def flavor(self) -> str: ...
+
+    @property
+    def mode_label(self) -> str:
+        """The mode the bridge commands in ("OFFBOARD", "GUIDED"); leaving it is a takeover."""
+        ...
+
+    @property
+    def streams_during_setup(self) -> bool:
+        """Stream zero-velocity setpoints before and during the mode switch and arming."""
+        ...
+
+    @property
+    def takeoff_command(self) -> bool:
+        """Take off with MAV_CMD_NAV_TAKEOFF (else: climb with velocity setpoints)."""
+        ...
 
     def set_mode_command(self) -> Command: ...
 

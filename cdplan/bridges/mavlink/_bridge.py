@@ -24,7 +24,7 @@ I/O goes through a :class:`~cdplan.bridges.mavlink._transport.Transport`, so tes
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -111,7 +111,7 @@ class MavlinkBridge:
             self.io.wait_vehicle()
             self.io.request_streams()
             self.io.wait_position()
-            frame = PlannerFrame(start_ned=self.state.pos_ned, start_world=cfg.start_world)
+            frame = PlannerFrame(start_ned=self.state.fix()[0], start_world=cfg.start_world)
             self._commanding = True
             self._take_off(frame)
             log.plan_start = (self.io.clock(), log.sent)
@@ -177,7 +177,7 @@ class MavlinkBridge:
 
     # ================================================================== flight phases
     def _take_off(self, frame: PlannerFrame) -> None:
-        cfg, ap = self.config, self.io.autopilot
+        cfg, ap = self.config, self.io.ap()
         stream = self._hover_tick(None, "setup") if ap.streams_during_setup else None
         if stream is not None:  # PX4 accepts OFFBOARD only once setpoints stream (> 2 Hz)
             self.io.spin(max(0.5, 3 * cfg.dt), on_tick=stream)
@@ -227,7 +227,7 @@ class MavlinkBridge:
                 pass
             elif not takeoff_command:  # climb with velocity setpoints
                 vz = altitude_hold_vz(
-                    float(s.pos_ned[2]),
+                    float(s.fix()[0][2]),
                     altitude_m=cfg.altitude_m,
                     gain=cfg.altitude_gain * 2,
                     max_vertical_speed=cfg.max_vertical_speed,
@@ -249,7 +249,7 @@ class MavlinkBridge:
         """Pilot takeover (or an autopilot fail-safe): stop commanding at once."""
         if not self.io.in_mode():
             raise BridgeAbort(
-                f"vehicle left {self.io.autopilot.mode_label} (now {self.io.mode_name()}); "
+                f"vehicle left {self.io.ap().mode_label} (now {self.io.mode_name()}); "
                 "stopped commanding (pilot takeover or autopilot fail-safe)"
             )
         if not self.state.armed:
@@ -266,7 +266,8 @@ class MavlinkBridge:
             now = self.io.clock()
             log.tick_stamps.append(now)
             self._check_mode()
-            pos_w = frame.pos_world(s.pos_ned)
+            pos_ned, _ = s.fix()
+            pos_w = frame.pos_world(pos_ned)
             if goal_reached(pos_w, goal, cfg.goal_tolerance):  # the planner's and env's rule
                 result.append(("reached", f"within {cfg.goal_tolerance:.2f} m of the goal"))
                 return
@@ -281,7 +282,7 @@ class MavlinkBridge:
                 self.io.send_velocity(HOVER)
             else:
                 vz = altitude_hold_vz(
-                    float(s.pos_ned[2]),
+                    float(pos_ned[2]),
                     altitude_m=cfg.altitude_m,
                     gain=cfg.altitude_gain,
                     max_vertical_speed=cfg.max_vertical_speed,
@@ -303,7 +304,7 @@ class MavlinkBridge:
             return plan_velocity(
                 self.planner,
                 pos_world=pos_w,
-                vel_world=world_from_ned(self.state.vel_ned[:2]),
+                vel_world=world_from_ned(self.state.fix()[1][:2]),
                 goal_world=goal,
                 v_pref=self.config.v_pref,
                 radius=self.config.radius,
@@ -328,17 +329,17 @@ class MavlinkBridge:
         return out
 
     def _record(self, t: float, pos_w: np.ndarray, obstacles_w: np.ndarray) -> None:
-        vel_w = world_from_ned(self.state.vel_ned[:2])
-        own = TrajectoryRow(
+        vel_w = world_from_ned(self.state.fix()[1][:2])
+        own = _row(
             t,
             "own",
             self.config.vehicle_sysid,
-            *map(float, (*pos_w, *vel_w)),
+            (*pos_w, *vel_w),
             self.state.altitude_m,
             self.config.radius,
         )
         others = [
-            TrajectoryRow(t, "obstacle", i, *map(float, row[:4]), float(alt), float(row[4]))
+            _row(t, "obstacle", i, row[:4], float(alt), float(row[4]))
             for i, (row, alt) in enumerate(zip(obstacles_w, self._obstacle_alt, strict=True))
         ]
         self.flight.record(own, others)
@@ -352,13 +353,14 @@ class MavlinkBridge:
     ) -> None:
         if self.on_tick is None or self.state.pos_ned is None:
             return
+        pos_ned, vel_ned = self.state.fix()
         if obstacles_w is None:
             obstacles_w = self._obstacles_world(frame, self.io.clock())
         state = TickState(
             t_s=self.io.clock() - self.io.t0,
             phase=phase,
-            pos_world=frame.pos_world(self.state.pos_ned),
-            vel_world=world_from_ned(self.state.vel_ned[:2]),
+            pos_world=frame.pos_world(pos_ned),
+            vel_world=world_from_ned(vel_ned[:2]),
             altitude_m=self.state.altitude_m,
             goal_world=np.asarray(self.config.goal_world, dtype=np.float64),
             obstacles_world=obstacles_w,
@@ -394,7 +396,15 @@ class MavlinkBridge:
             self._hover_for(frame, cfg.hover_s, "hover")
             self.io.event("goal: hovering (vehicle holds position when setpoints stop)")
             return
-        command, params = self.io.autopilot.on_goal_command(cfg.on_goal)
+        command, params = self.io.ap().on_goal_command(cfg.on_goal)
         self.io.command(command, *params)
         self.io.spin(2.0, until=lambda: not self.io.in_mode())
         self.io.event(f"goal: {cfg.on_goal} requested ({self.io.mode_name()})")
+
+
+def _row(
+    t: float, body: str, ident: int, state: Sequence[float], altitude: float, radius: float
+) -> TrajectoryRow:
+    """One trajectory row; ``state`` is x, y, vx, vy (planner frame, m and m/s)."""
+    x, y, vx, vy = (float(v) for v in state)
+    return TrajectoryRow(t, body, ident, x, y, vx, vy, altitude, radius)

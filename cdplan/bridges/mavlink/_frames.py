@@ -48,7 +48,7 @@ class PlannerFrame:
     __slots__ = ("start_ned", "start_world")
 
     def __init__(
-        self, *, start_ned: Sequence[float], start_world: Sequence[float] = (0.0, 0.0)
+        self, *, start_ned: Sequence[float] | np.ndarray, start_world: Sequence[float] = (0.0, 0.0)
     ) -> None:
         self.start_ned = np.asarray(start_ned, dtype=np.float64)[:2].copy()
         self.start_world = np.asarray(start_world, dtype=np.float64).copy()

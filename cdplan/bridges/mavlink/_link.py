@@ -88,6 +88,18 @@ class VehicleLink:
         self.transport = MavlinkTransport(link)
         return link
 
+    def tx(self) -> Transport:
+        """The transport; ``RuntimeError`` before :meth:`open` (or the bridge) set one."""
+        if self.transport is None:
+            raise RuntimeError("VehicleLink has no transport yet: call open() first")
+        return self.transport
+
+    def ap(self) -> Autopilot:
+        """The vehicle's autopilot; ``RuntimeError`` before :meth:`wait_vehicle` found it."""
+        if self.autopilot is None:
+            raise RuntimeError("autopilot not known yet: call wait_vehicle() first")
+        return self.autopilot
+
     def summary_events(self) -> None:
         """End-of-flight events: what was ignored or rejected."""
         if self.router.ignored:
@@ -103,7 +115,7 @@ class VehicleLink:
         try:
             for k in range(int(seconds / dt + 1e-9) + 1):  # at start + k dt, no drift
                 while (now := self.clock()) < start + k * dt:
-                    self.transport.wait(start + k * dt - now)
+                    self.tx().wait(start + k * dt - now)
                 self.send_velocity(np.zeros(3))
         except OSError as exc:
             self.event(f"hover after the link error failed: {exc}")
@@ -118,7 +130,7 @@ class VehicleLink:
     def command(self, command: int, *params: float) -> None:
         self.state.acks.pop(command, None)
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
-        self.transport.send_command(self.config.vehicle_sysid, command, p)
+        self.tx().send_command(self.config.vehicle_sysid, command, p)
 
     def send_velocity(self, vel_ned: np.ndarray) -> np.ndarray:
         """Clamp and send one velocity setpoint (NED, m/s); returns what was sent."""
@@ -129,7 +141,7 @@ class VehicleLink:
         if changed and exceeds_limit(vel_ned, max_speed=cfg.max_speed):
             self.flight.clamped += 1
         t_ms = int((self.clock() - self.t0) * 1000) & 0xFFFFFFFF
-        self.transport.send_velocity(t_ms, cfg.vehicle_sysid, v)
+        self.tx().send_velocity(t_ms, cfg.vehicle_sysid, v)
         self.flight.sent += 1
         return v
 
@@ -147,13 +159,13 @@ class VehicleLink:
         end = self.clock() + duration
         next_tick = self.clock()
         while True:
-            while (msg := self.transport.recv()) is not None:  # drain: nothing is discarded
+            while (msg := self.tx().recv()) is not None:  # drain: nothing is discarded
                 if (text := self.router.route(msg, self.clock())) is not None:
                     self.event(text)
             now = self.clock()
             if now - self._last_hb_sent >= 1.0:
                 self._last_hb_sent = now
-                self.transport.send_heartbeat()
+                self.tx().send_heartbeat()
             if until is not None and until():
                 return True
             now = self.clock()
@@ -171,7 +183,7 @@ class VehicleLink:
                 if next_tick < now:
                     next_tick = now + cfg.dt
             wake = min(end, next_tick if on_tick is not None else end, now + 0.05)
-            self.transport.wait(max(0.0, wake - self.clock()))
+            self.tx().wait(max(0.0, wake - self.clock()))
 
     def wait_vehicle(self) -> None:
         cfg = self.config
@@ -191,7 +203,8 @@ class VehicleLink:
                 f"no vehicle heartbeat from system {cfg.vehicle_sysid} on {cfg.connection} "
                 f"within {cfg.connect_timeout_s:.0f} s{extra}"
             )
-        flavor = P.FLAVOR_OF_AUTOPILOT.get(self.state.autopilot)
+        autopilot = self.state.autopilot  # not None: the spin above waited for it
+        flavor = None if autopilot is None else P.FLAVOR_OF_AUTOPILOT.get(autopilot)
         if flavor is None:
             raise BridgeAbort(
                 f"vehicle autopilot type {self.state.autopilot} is neither PX4 (12) nor "
@@ -223,10 +236,10 @@ class VehicleLink:
             raise BridgeAbort("no LOCAL_POSITION_NED from the vehicle (is its EKF origin set?)")
 
     def in_mode(self) -> bool:
-        return self.autopilot.in_commanded_mode(self.state.custom_mode)
+        return self.ap().in_commanded_mode(self.state.custom_mode)
 
     def mode_name(self) -> str:
-        return self.autopilot.mode_name(self.state.custom_mode)
+        return self.ap().mode_name(self.state.custom_mode)
 
     def until_with_retry(
         self,

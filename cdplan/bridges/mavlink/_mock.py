@@ -36,7 +36,7 @@ from cdplan.files import atomic_write
 
 from . import _protocol as P
 from ._config import MockConfig
-from ._connection import open_link, parse_connection, setup_signing
+from ._connection import bound_port, open_link, parse_connection, setup_signing
 from ._faults import FaultyLink
 from ._frames import (
     PlannerFrame,
@@ -178,9 +178,8 @@ class MockAutopilot:
             source_system=1,
             source_component=P.AUTOPILOT_COMPONENT_ID,
         )
-        sock = getattr(link, "port", None)
-        if hasattr(sock, "getsockname"):
-            self.bound_port = int(sock.getsockname()[1])
+        if (port := bound_port(link)) is not None:  # UDP / TCP links (not serial)
+            self.bound_port = port
         if cfg.signing_key is not None:
             setup_signing(link, cfg.signing_key, link_id=0)
         self._faulty = FaultyLink(link.write, cfg.faults, self.now)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._frames import PlannerFrame, ned_from_global, vel_ned_from_course, world_from_ned
+from ._messages import AdsbVehicle, GlobalPositionInt, LocalPositionNed
 
 
 @dataclass(slots=True)
@@ -83,40 +84,41 @@ class ObstacleTracker:
         self.home_amsl_m = amsl_m - relative_alt_m
 
     # ------------------------------------------------------------------ updates
-    def update_local(self, sysid: int, msg: object, now: float) -> None:
+    def update_local(self, sysid: int, msg: LocalPositionNed, now: float) -> None:
         pos = np.array([msg.x, msg.y, msg.z], dtype=np.float64)
         vel = np.array([msg.vx, msg.vy, msg.vz], dtype=np.float64)
         self._put(f"sys{sysid}", pos, vel, self.radius, now, "local")
 
-    def update_global(self, sysid: int, msg: object, now: float) -> None:
-        if self.ref_lat_deg is None:
+    def update_global(self, sysid: int, msg: GlobalPositionInt, now: float) -> None:
+        if (ne := self._north_east(msg.lat, msg.lon)) is None:
             return  # cannot place it before our own origin is known
-        n, e = ned_from_global(
-            msg.lat * 1e-7,
-            msg.lon * 1e-7,
-            ref_lat_deg=self.ref_lat_deg,
-            ref_lon_deg=self.ref_lon_deg,
-        )
+        n, e = ne
         pos = np.array([n, e, -msg.relative_alt * 1e-3], dtype=np.float64)
         vel = np.array([msg.vx, msg.vy, msg.vz], dtype=np.float64) * 1e-2
         self._put(f"sys{sysid}", pos, vel, self.radius, now, "global")
 
-    def update_adsb(self, msg: object, now: float) -> None:
-        if self.ref_lat_deg is None:
+    def update_adsb(self, msg: AdsbVehicle, now: float) -> None:
+        if (ne := self._north_east(msg.lat, msg.lon)) is None:
             return
-        n, e = ned_from_global(
-            msg.lat * 1e-7,
-            msg.lon * 1e-7,
-            ref_lat_deg=self.ref_lat_deg,
-            ref_lon_deg=self.ref_lon_deg,
-        )
+        n, e = ne
         alt_rel = (msg.altitude * 1e-3 - self.home_amsl_m) if self.home_amsl_m is not None else 0.0
         vn, ve = vel_ned_from_course(msg.heading * 1e-2, msg.hor_velocity * 1e-2)
         pos = np.array([n, e, -alt_rel], dtype=np.float64)
         vel = np.array([vn, ve, -msg.ver_velocity * 1e-2], dtype=np.float64)
         self._put(f"adsb{msg.ICAO_address:06X}", pos, vel, self.traffic_radius, now, "adsb")
 
-    def _put(self, key: str, pos, vel, radius: float, now: float, source: str) -> None:
+    def _north_east(self, lat_e7: int, lon_e7: int) -> tuple[float, float] | None:
+        """North, east (m) of a lat / lon (degE7) from our origin; None before that is known."""
+        ref_lat, ref_lon = self.ref_lat_deg, self.ref_lon_deg
+        if ref_lat is None or ref_lon is None:  # both are set together
+            return None
+        return ned_from_global(
+            lat_e7 * 1e-7, lon_e7 * 1e-7, ref_lat_deg=ref_lat, ref_lon_deg=ref_lon
+        )
+
+    def _put(
+        self, key: str, pos: np.ndarray, vel: np.ndarray, radius: float, now: float, source: str
+    ) -> None:
         if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
             return  # a corrupt report is no information; keep the previous one until it ages out
         self._tracks[key] = Track(key, pos, vel, radius, now, source)

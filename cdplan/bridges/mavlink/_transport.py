@@ -12,6 +12,8 @@ import time
 from collections.abc import Sequence
 from typing import Any, Protocol
 
+import numpy as np
+
 from . import _protocol as P
 
 
@@ -28,7 +30,7 @@ class Transport(Protocol):
         """COMMAND_LONG to the target's autopilot component; ``params`` has 7 entries."""
 
     def send_velocity(
-        self, time_boot_ms: int, target_system: int, vel_ned: Sequence[float]
+        self, time_boot_ms: int, target_system: int, vel_ned: Sequence[float] | np.ndarray
     ) -> None:
         """SET_POSITION_TARGET_LOCAL_NED, MAV_FRAME_LOCAL_NED, velocity only (m/s, NED)."""
 
@@ -63,7 +65,7 @@ class MavlinkTransport:
         )
 
     def send_velocity(
-        self, time_boot_ms: int, target_system: int, vel_ned: Sequence[float]
+        self, time_boot_ms: int, target_system: int, vel_ned: Sequence[float] | np.ndarray
     ) -> None:
         vn, ve, vd = (float(v) for v in vel_ned)
         self.link.mav.set_position_target_local_ned_send(

@@ -44,6 +44,16 @@ class VehicleState:
     def armed(self) -> bool:
         return bool(self.base_mode & P.MODE_FLAG_SAFETY_ARMED)
 
+    def fix(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position (m) and velocity (m/s), local NED, as last reported.
+
+        Only valid once the first LOCAL_POSITION_NED arrived (the bridge waits for it before it
+        flies); before that it raises ``RuntimeError``.
+        """
+        if self.pos_ned is None or self.vel_ned is None:
+            raise RuntimeError("no LOCAL_POSITION_NED received yet: wait for the position first")
+        return self.pos_ned, self.vel_ned
+
     @property
     def altitude_m(self) -> float:
         """Metres above the EKF origin (0 before the first position)."""

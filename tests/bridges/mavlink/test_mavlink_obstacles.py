@@ -79,3 +79,18 @@ def test_vertical_band_filters_far_altitudes():
 def test_tracker_validation(kw, match):
     with pytest.raises(ValueError, match=re.escape(match)):
         ObstacleTracker(**kw)
+
+
+def test_state_and_link_guards_before_the_flight_has_them():
+    """Position, transport and autopilot are read only once known; before, a clear error."""
+    from cdplan.bridges.mavlink import BridgeConfig, FlightLog, VehicleState
+    from cdplan.bridges.mavlink._link import VehicleLink
+
+    with pytest.raises(RuntimeError, match=re.escape("no LOCAL_POSITION_NED received yet")):
+        VehicleState().fix()
+    cfg = BridgeConfig(connection="udpin:127.0.0.1:0", goal_world=(1.0, 0.0))
+    link = VehicleLink(config=cfg, flight=FlightLog(), clock=lambda: 0.0)
+    with pytest.raises(RuntimeError, match=re.escape("VehicleLink has no transport yet")):
+        link.tx()
+    with pytest.raises(RuntimeError, match=re.escape("autopilot not known yet")):
+        link.ap()
