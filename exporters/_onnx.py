@@ -228,7 +228,9 @@ def export_onnx(
             torch.onnx.export(
                 module,
                 args,
-                buf,
+                # The TorchScript exporter (dynamo=False) writes to a file-like object; torch's
+                # annotation of ``f`` lists only paths (the dynamo exporter's contract).
+                buf,  # pyright: ignore[reportArgumentType]
                 input_names=list(spec.input_names),
                 output_names=list(OUTPUT_NAMES),
                 dynamic_axes=_dynamic_axes(state, fixed_obstacles),

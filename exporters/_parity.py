@@ -56,7 +56,8 @@ def onnx_runner(path: str | os.PathLike[str], *, threads: int = 1) -> Runner:
 
     def run(feed: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         q, a, v = sess.run(["q", "action", "velocity"], feed)
-        return q, a, v
+        # dense tensor outputs come back as ndarrays (asarray: no copy); typed as a wider union
+        return np.asarray(q), np.asarray(a), np.asarray(v)
 
     return run
 

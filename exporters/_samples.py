@@ -100,7 +100,7 @@ def sim_samples(
 
     rng = np.random.default_rng(seed)
     hist = HistoryBuffer.for_decisions(spec)
-    env = CrowdNavEnv(scenario=scenario, obstacles=tuple(obstacles), action_mode="velocity")
+    env = CrowdNavEnv(scenario=scenario, obstacles=obstacles, action_mode="velocity")
     out: list[Sample] = []
     episode = 0
     try:

@@ -281,13 +281,14 @@ def run(args: argparse.Namespace) -> int:
     )
     mock = None
     if args.mock is not None:
-        port = bound_port(link)
+        if (port := bound_port(link)) is None:  # cannot happen: --mock binds udpin port 0
+            raise RuntimeError(f"--mock: the link {config.connection} has no bound local port")
         extra = ["--obstacles", str(args.obstacles), "--seed", str(args.seed), "--quiet"]
         extra += ["--scenario", args.scenario, "--route-length", str(args.route_length)]
         if key_text is not None:  # as given: a key file passes on as its name, not the key
             extra += ["--signing-key", key_text]
         mock = MockProcess(flavor=args.mock, port=port, args=[*extra, *args.mock_arg]).start()
-        log(f"started mock {args.mock} autopilot (pid {mock.proc.pid}) -> udp port {port}")
+        log(f"started mock {args.mock} autopilot (pid {mock.pid}) -> udp port {port}")
     bridge = MavlinkBridge(
         config=config, planner=planner, planner_name=label, link=link, log=log, on_tick=on_tick
     )

@@ -56,6 +56,13 @@ class MockProcess:
         )
         return self
 
+    @property
+    def pid(self) -> int:
+        """The child's process id; ``RuntimeError`` before :meth:`start`."""
+        if self.proc is None:
+            raise RuntimeError("MockProcess not started: call start() first")
+        return self.proc.pid
+
     def poll(self) -> int | None:
         return None if self.proc is None else self.proc.poll()
 
