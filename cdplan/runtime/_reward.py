@@ -13,9 +13,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
-T = TypeVar("T")
+
+class _Scalar(Protocol):
+    """What :func:`discount` needs of its operands: floats, numpy arrays, torch tensors."""
+
+    def __mul__(self, other: Any, /) -> Any: ...
+
+    def __rpow__(self, other: float, /) -> Any: ...
+
+
+T = TypeVar("T", bound=_Scalar)
 
 
 @dataclass(frozen=True, kw_only=True)

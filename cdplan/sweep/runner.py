@@ -24,7 +24,7 @@ import logging
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from .cell import ERROR_NAME, CellTask, cell_status, read_result, run_cell, run_cell_safe
 from .spec import SweepSpec
@@ -153,7 +153,13 @@ def run_ray(
             ray.init(num_cpus=jobs, include_dashboard=False, logging_level=logging.WARNING)
         connected = True
     try:
-        remote = ray.remote(num_cpus=cpus_per_cell, max_retries=0)(run_cell_safe)
+        # seen with both parameters: ray's overloads would pick the one-argument form (cell_fn
+        # has a default) and reject the two-argument .remote call below
+        fn = cast(
+            "Callable[[CellTask, Callable[[CellTask], dict[str, Any]]], dict[str, Any]]",
+            run_cell_safe,
+        )
+        remote = ray.remote(num_cpus=cpus_per_cell, max_retries=0)(fn)
         refs = {remote.remote(t, cell_fn): t for t in tasks}
         pending = list(refs)
         while pending:

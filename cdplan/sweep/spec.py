@@ -376,7 +376,8 @@ def load_spec(path: str | Path) -> SweepSpec:
         import tomllib
     except ModuleNotFoundError:  # Python 3.10: the backport, a dependency of [sweep] there
         try:
-            import tomli as tomllib
+            # only installed on 3.10 ([sweep]), so not resolvable from a newer environment
+            import tomli as tomllib  # pyright: ignore[reportMissingImports]
         except ModuleNotFoundError:
             raise ValueError(
                 "SPEC: reading TOML on Python 3.10 needs tomli (pip install 'cdplan[sweep]')"
