@@ -103,6 +103,7 @@ def run_episode(
         action = policy(obs)
         start = base.robot_pos
         next_obs, reward, terminated, truncated, info = env.step(action)
+        reward = float(reward)  # the env's float; gymnasium types a wrapper's as SupportsFloat
         path += float(np.hypot(*(base.robot_pos - start)))
         rewards.append(reward)
         if on_step is not None:

@@ -10,7 +10,7 @@ runtime's ``Planner``.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, cast, runtime_checkable
 
 import numpy as np
 import pyrvo
@@ -36,6 +36,7 @@ class Policy(Protocol):
 
     def __call__(self, obs: Mapping[str, Any] | Observation) -> np.ndarray:
         """World-frame velocity command (2,) in m/s for this tick."""
+        ...
 
 
 def unpack(obs: Mapping[str, Any] | Observation):
@@ -193,7 +194,7 @@ def as_policy(decider: Any) -> Policy:
     """``decider`` as a :class:`Policy`: a callable (a policy) as it is, anything else with
     ``step(obs)`` (the runtime ``Planner``) wrapped in :class:`PlannerPolicy`. The one adapter
     direction: consumers drive policies, planners are adapted to them."""
-    return decider if callable(decider) else PlannerPolicy(decider)
+    return cast(Policy, decider) if callable(decider) else PlannerPolicy(decider)
 
 
 def make_policy(name: str, *, safety_space: float = 0.0, time_step: float = 0.25) -> Policy:
