@@ -22,6 +22,8 @@ graph therefore keeps one standard ONNX ``LSTM`` op with a dynamic sequence leng
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -102,7 +104,7 @@ class LSTMEncoder(nn.Module):
     @torch.no_grad()
     def reapply_constraints(self) -> None:
         """Re-freeze the ``is_pad`` column (call after every optimizer step)."""
-        w = self.lstm.weight_ih_l0
+        w = cast(torch.Tensor, self.lstm.weight_ih_l0)  # nn.LSTM's parameters are dynamic
         h = self.out_dim
         w[:, ROW_FEATURE_DIM] = 0.0
         w[:h, ROW_FEATURE_DIM] = PAD_GATE_WEIGHT  # PyTorch gate order: input, forget, cell, output
@@ -124,8 +126,10 @@ class LSTMEncoder(nn.Module):
         if drop_pad_row:  # order[:, 1:] unless N = 1 (the pad row alone)
             n = key.shape[1]
             if isinstance(n, torch.Tensor):  # a traced size while exporting: stays dynamic
-                start = torch.clamp(n - 1, max=1)
-                order = order.index_select(1, torch.arange(start, n, device=order.device))
+                # 0-d tensors, which torch's annotations of shape and arange do not admit
+                n_t = cast(Any, n)
+                start: Any = torch.clamp(n_t - 1, max=1)
+                order = order.index_select(1, torch.arange(start, n_t, device=order.device))
             elif n > 1:
                 order = order[:, 1:]
         # Rows and mask sorted together by ONE row gather on the flattened [R * N, 14] table
@@ -192,7 +196,7 @@ class SARLEncoder(nn.Module):
         return self.encode(self.prepare(rows, mask))
 
 
-def make_encoder(backbone: str) -> nn.Module:
+def make_encoder(backbone: str) -> LSTMEncoder | SARLEncoder:
     """The obstacle encoder of ``backbone`` (one of :data:`BACKBONES`)."""
     if backbone == "lstm-rl":
         return LSTMEncoder(key="distance")
@@ -203,6 +207,6 @@ def make_encoder(backbone: str) -> nn.Module:
     raise ValueError(f"backbone: expected one of {list(BACKBONES)}, got {backbone!r}")
 
 
-def state_block_dim(encoder: nn.Module) -> int:
+def state_block_dim(encoder: LSTMEncoder | SARLEncoder) -> int:
     """Width of one state lag's block in the causal state: robot part + encoding."""
     return ROBOT_FEATURE_DIM + int(encoder.out_dim)

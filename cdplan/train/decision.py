@@ -51,6 +51,10 @@ class DecisionModule(nn.Module):
     the exported model spec).
     """
 
+    # buffers registered in __init__ (declared here: nn.Module's attribute lookup is untyped)
+    unit_actions: torch.Tensor
+    stack_is_candidate: torch.Tensor
+
     def __init__(
         self,
         *,

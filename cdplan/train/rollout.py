@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -20,6 +21,9 @@ from cdplan.runtime import N_ACTIONS, as_observation, pack_inputs, unit_action_s
 from .causal import CausalArrays, causal_state, history_buffer
 from .config import TrainConfig
 from .decision import DecisionModule
+
+if TYPE_CHECKING:
+    from cdplan.sim import ORCAPolicy
 
 
 @dataclass
@@ -84,7 +88,7 @@ def run_group(
     spec = module.spec if module is not None else _spec_of(cfg)
     m_max = cfg.max_obstacles
     unit = unit_action_set()
-    policies = None
+    policies: list[ORCAPolicy] = []  # with a demonstrator: one per env
     if demonstrator is not None:
         from cdplan.sim import ORCAPolicy
 

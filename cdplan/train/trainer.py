@@ -51,7 +51,7 @@ from .features import RPART_V_PREF
 from .replay import ReplayMemory, prepare_raw, prepared_value_input, stack_raw
 from .rollout import EpisodeResult, make_envs, run_group
 
-CSV_COLUMNS = (
+CSV_COLUMNS: tuple[str, ...] = (
     "phase",
     "episode",
     "wall_time",

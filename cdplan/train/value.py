@@ -20,6 +20,8 @@ transform (features, rotation, sorting, masking), :meth:`ValueNetwork.evaluate` 
 
 from __future__ import annotations
 
+from typing import cast
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -100,7 +102,7 @@ class ValueNetwork(nn.Module):
         """
         if groups is None:
             groups = [list(range(len(prepared)))]
-        encs: list[torch.Tensor | None] = [None] * len(prepared)
+        encs: dict[int, torch.Tensor] = {}  # lag index -> encoding; every lag is in a group
         for g in groups:
             flat = []
             for i in g:
@@ -114,7 +116,7 @@ class ValueNetwork(nn.Module):
             for i, e in zip(g, parts, strict=True):
                 lead = prepared[i][0].shape[:-1]
                 encs[i] = e.reshape(*lead, e.shape[-1])
-        blocks = [(rpart, enc) for (rpart, _), enc in zip(prepared, encs, strict=True)]
+        blocks = [(rpart, encs[i]) for i, (rpart, _) in enumerate(prepared)]
         return self.head_value(blocks, rotated_actions)
 
     def head_value(
@@ -127,7 +129,7 @@ class ValueNetwork(nn.Module):
         V's first linear layer is applied per block (``W x = sum_k W_k x_k``, added in spec
         order to the bias), so blocks with broadcastable leading dims are never concatenated.
         """
-        first = self.head[0]
+        first = cast(nn.Linear, self.head[0])
         w = first.weight
         acc = first.bias
         col = 0
