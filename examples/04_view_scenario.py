@@ -41,14 +41,7 @@ def main() -> int:
     if missing:
         print(f"bundled planners not installed: {missing} (expected in cdplan/models)")
         return 2
-    spec = CaseSpec(
-        scenario=args.scenario,
-        obstacles=args.obstacles,
-        seed=args.seed,
-        index=args.case,
-        attack_p=args.attack_p,
-        attack_delta=args.attack_delta,
-    )
+    spec = CaseSpec.from_args(args)
     server = viser.ViserServer(host="127.0.0.1", port=args.port, verbose=False)
     app = ViewerApp(server=server, spec=spec, planners=PLANNERS)
     print(f"open http://127.0.0.1:{server.get_port()} (Ctrl-C to stop)")

@@ -143,14 +143,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..viz import CaseSpec, live_model, load_episode, record_viser
 
-    spec = CaseSpec(
-        scenario=args.scenario,
-        obstacles=args.obstacles,
-        seed=args.seed,
-        index=args.case,
-        attack_p=args.attack_p,
-        attack_delta=args.attack_delta,
-    )
+    spec = CaseSpec.from_args(args)
     if args.record:
         from rich.console import Console
 

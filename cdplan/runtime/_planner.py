@@ -290,20 +290,17 @@ class Planner:
 
     def _prepare(self, o: Observation, field: str) -> tuple[Observation, bool]:
         """Range checks, arrival and the far-goal carrot: ``(what the graph sees, reached)``."""
-        lo, hi = self._v_pref_lim
-        if not lo <= o.v_pref <= hi:
-            a, b = self.spec.v_pref_interval
-            raise ValueError(
-                f"{field}v_pref: this model was trained for v_pref in [{a}, {b}] m/s, got "
-                f"{o.v_pref} (docs/runtime.md, 'Outside the arena')"
-            )
-        lo, hi = self._radius_lim
-        if not lo <= o.radius <= hi:
-            a, b = self.spec.radius_interval
-            raise ValueError(
-                f"{field}radius: this model was trained for a robot radius in [{a}, {b}] m, "
-                f"got {o.radius} (docs/runtime.md, 'Outside the arena')"
-            )
+        _check_trained(
+            f"{field}v_pref", "v_pref", o.v_pref, self._v_pref_lim, self.spec.v_pref_interval, "m/s"
+        )
+        _check_trained(
+            f"{field}radius",
+            "a robot radius",
+            o.radius,
+            self._radius_lim,
+            self.spec.radius_interval,
+            "m",
+        )
         tol = o.radius if self.goal_tolerance is None else self.goal_tolerance
         if goal_reached(o.robot_pos, o.goal, tol):
             return o, True
@@ -379,3 +376,22 @@ class Planner:
         for h, o, c in zip(hist, obs, cmds, strict=True):
             h.push(o, c.velocity)
         return cmds
+
+
+def _check_trained(
+    name: str,
+    what: str,
+    value: float,
+    limits: tuple[float, float],
+    interval: tuple[float, float],
+    unit: str,
+) -> None:
+    """``ValueError`` unless ``value`` is within ``limits`` (the trained ``interval`` with its
+    tolerance); the message names the trained interval."""
+    lo, hi = limits
+    if not lo <= value <= hi:
+        a, b = interval
+        raise ValueError(
+            f"{name}: this model was trained for {what} in [{a}, {b}] {unit}, got {value} "
+            "(docs/runtime.md, 'Outside the arena')"
+        )

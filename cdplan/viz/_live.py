@@ -54,6 +54,19 @@ class CaseSpec:
                 f"attack_delta: expected a finite value >= 0 m, got {self.attack_delta}"
             )
 
+    @classmethod
+    def from_args(cls, args: Any) -> CaseSpec:
+        """From parsed ``cdplan view``-style options (an ``argparse.Namespace``): ``scenario``,
+        ``obstacles``, ``seed``, ``case`` (the index), ``attack_p``, ``attack_delta``."""
+        return cls(
+            scenario=args.scenario,
+            obstacles=args.obstacles,
+            seed=args.seed,
+            index=args.case,
+            attack_p=args.attack_p,
+            attack_delta=args.attack_delta,
+        )
+
     def to_json(self) -> dict[str, Any]:
         return {
             "scenario": self.scenario,

@@ -16,20 +16,9 @@ class Vector2:
     def to_tuple(self) -> tuple[float, float]: ...
 
 class RVOSimulator:
-    @overload
-    def __init__(self) -> None: ...
-    @overload
-    def __init__(
-        self,
-        time_step: float,
-        neighbor_dist: float,
-        max_neighbors: int,
-        time_horizon: float,
-        time_horizon_obst: float,
-        radius: float,
-        max_speed: float,
-        velocity: Vector2 = ...,
-    ) -> None: ...
+    # time_step, then the agent defaults: neighbor_dist, max_neighbors, time_horizon,
+    # time_horizon_obst, radius, max_speed (the no-argument form is not used by cdplan)
+    def __init__(self, time_step: float, *agent_defaults: float) -> None: ...
     @overload
     def add_agent(self, position: _Vec) -> int: ...
     @overload
