@@ -25,6 +25,13 @@ GOLDEN = Path(__file__).parent / "data" / "golden_bundled.npz"
 MODELS = ("cd-lstm-rl", "lstm-rl")
 
 
+def bundled_planner(model: str) -> Planner:
+    """The bundled planner ``model``; skips the test where it is not installed."""
+    if not bundled_model_path(model).is_file():
+        pytest.skip(f"bundled model {model!r} not installed")
+    return Planner.load(model)
+
+
 def golden_ticks() -> tuple[dict[str, np.ndarray], list[Observation]]:
     """The fixture's arrays and its ticks as observations, in recording order."""
     with np.load(GOLDEN, allow_pickle=False) as f:
@@ -54,10 +61,8 @@ def test_fixture_covers_open_space_and_crowds():
 
 @pytest.mark.parametrize("model", MODELS)
 def test_step_replays_the_recorded_decisions(model):
-    if not bundled_model_path(model).is_file():
-        pytest.skip(f"bundled model {model!r} not installed")
+    planner = bundled_planner(model)
     d, obs = golden_ticks()
-    planner = Planner.load(model)
     actions, velocities, qs = [], [], []
     for start, o in zip(d["episode_start"], obs, strict=True):
         if start:
@@ -77,10 +82,8 @@ def test_step_replays_the_recorded_decisions(model):
 @pytest.mark.parametrize("model", MODELS)
 def test_out_of_range_ticks_see_the_carrot(model):
     """Past the trained distance the command is the graph's decision for the carrot goal."""
-    if not bundled_model_path(model).is_file():
-        pytest.skip(f"bundled model {model!r} not installed")
+    planner = bundled_planner(model)
     _, obs = golden_ticks()
-    planner = Planner.load(model)
     r = planner.spec.goal_range_m
     checked = 0
     for o in obs:

@@ -8,11 +8,11 @@ episodes one at a time (all stored), checkpoints every 2 and target refreshes ev
 
 from __future__ import annotations
 
-import csv
-
 import pytest
 
 torch = pytest.importorskip("torch")
+
+from run_files import log_rows, value_weights  # noqa: E402
 
 from cdplan.train import preset, train  # noqa: E402
 from cdplan.train.checkpoint import CHECKPOINT_NAME  # noqa: E402
@@ -41,15 +41,7 @@ class Killed(Exception):
 
 
 def _rows(run_dir):
-    with open(run_dir / "log.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    for r in rows:
-        r.pop("wall_time")
-    return rows
-
-
-def _weights(run_dir):
-    return torch.load(run_dir / "model.pt", weights_only=True)["value_state"]
+    return log_rows(run_dir / "log.csv")
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +66,7 @@ def resume_equals_unbroken(run_dir, unbroken) -> None:
     out, summary = unbroken
     resumed = train(CFG, run_dir, resume=True)
     assert _rows(run_dir) == _rows(out)
-    w1, w2 = _weights(out), _weights(run_dir)
+    w1, w2 = value_weights(out), value_weights(run_dir)
     assert all(torch.equal(w1[k], w2[k]) for k in w1)
     assert resumed["validation"] == summary["validation"]
     assert (resumed["target_updates"], resumed["memory"]) == (

@@ -8,21 +8,11 @@ import re
 
 import pytest
 import torch
+from run_files import log_rows as _rows
+from run_files import value_weights as _weights
 
 from cdplan.train import TrainConfig, extend, load_decision_module, preset, train
 from cdplan.train.trainer import CSV_COLUMNS, discounted_returns
-
-
-def _rows(path):
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    for r in rows:
-        r.pop("wall_time")
-    return rows
-
-
-def _weights(run_dir):
-    return torch.load(run_dir / "model.pt", weights_only=True)["value_state"]
 
 
 @pytest.fixture(scope="module")
