@@ -83,7 +83,7 @@ def suite_metrics(
         dtype=np.float64,
     )
     sep = sep[np.isfinite(sep)]
-    kw = {"n_resamples": n_resamples, "seed": ci_seed}
+    kw: dict[str, Any] = {"n_resamples": n_resamples, "seed": ci_seed}
     have_eff = bool(success.any())
     ci = {
         "path_efficiency": bootstrap_ci((success, eff), masked_mean, **kw) if have_eff else None,

@@ -241,9 +241,8 @@ class Observation:
             "obstacle_mask": mask,
         }
         if max_walls is not None or self.n_walls:
-            out["walls"], out["wall_mask"] = _padded(
-                self.walls, max_walls, "max_walls", "wall count"
-            )
+            walls = self.walls if self.walls is not None else np.zeros((0, WALL_DIM))
+            out["walls"], out["wall_mask"] = _padded(walls, max_walls, "max_walls", "wall count")
         return out
 
 

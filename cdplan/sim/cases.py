@@ -94,6 +94,16 @@ def parse_obstacle_count(
         raise ValueError(f"{option}: expected {expected}, got {text!r}") from None
 
 
+def _quad(v: Any) -> tuple[float, float, float, float]:
+    x1, y1, x2, y2 = (float(x) for x in v)
+    return x1, y1, x2, y2
+
+
+def _triple(v: Any) -> tuple[float, float, float]:
+    x, y, r = (float(x) for x in v)
+    return x, y, r
+
+
 def _pair(x: Any) -> tuple[float, float]:
     return (float(x[0]), float(x[1]))
 
@@ -322,8 +332,8 @@ class Case:
                 obstacle_v_pref=tuple(float(v) for v in d["obstacle_v_pref"]),
                 robot_radius=float(d.get("robot_radius", 0.3)),
                 robot_v_pref=float(d.get("robot_v_pref", 1.0)),
-                walls=tuple(tuple(float(x) for x in w) for w in d.get("walls", ())),
-                pillars=tuple(tuple(float(x) for x in p) for p in d.get("pillars", ())),
+                walls=tuple(_quad(w) for w in d.get("walls", ())),
+                pillars=tuple(_triple(p) for p in d.get("pillars", ())),
                 origin=d.get("origin"),
             )
         except (KeyError, TypeError, IndexError) as exc:

@@ -372,7 +372,7 @@ class _Run:
                 for _ in range(n * cfg.batches_per_episode):
                     b = self.memory.sample(cfg.batch_size, self.gen)
                     v_pref = b["rpart"][:, 0, RPART_V_PREF]  # of the first state lag
-                    g = discount(cfg.gamma, cfg.time_step, v_pref)
+                    g = torch.as_tensor(discount(cfg.gamma, cfg.time_step, v_pref))
                     if cfg.n_step == 1:  # Algorithm 1's target, computed as it always was
                         y = b["reward"] + (1.0 - b["done"]) * g * b["target_value"]
                     else:
