@@ -32,6 +32,7 @@ Invalid input raises ``ValueError`` naming the field, what was expected and what
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -80,13 +81,21 @@ def _vec2(name: str, value: Any) -> np.ndarray:
         raise ValueError(f"{name}: expected 2 numbers, got {value!r}") from exc
     if arr.shape != (2,):
         raise ValueError(f"{name}: expected shape (2,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    # math.isfinite on the two floats: a tenth of np.isfinite's cost on a tiny array (per tick)
+    if not (math.isfinite(arr[0]) and math.isfinite(arr[1])):
         raise ValueError(f"{name}: expected finite values, got {arr.tolist()} (NaN or inf)")
     arr.flags.writeable = False
     return arr
 
 
 def _nonneg_scalar(name: str, value: Any) -> float:
+    if type(value) is float or type(value) is int:  # the common case, without numpy
+        x = float(value)
+        if not math.isfinite(x):
+            raise ValueError(f"{name}: expected a finite number, got {x}")
+        if x < 0:
+            raise ValueError(f"{name}: expected a value >= 0, got {x}")
+        return x
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -106,6 +115,16 @@ _ROW_FIELDS = {
     "obstacles": (OBSTACLE_DIM, "px, py, vx, vy, radius", "obstacle_mask"),
     "walls": (WALL_DIM, "x1, y1, x2, y2", "wall_mask"),
 }
+
+
+def _empty(dim: int) -> np.ndarray:
+    arr = np.zeros((0, dim), dtype=np.float64)
+    arr.flags.writeable = False
+    return arr
+
+
+#: Shared read-only empty row sets (no allocation for an observation without walls).
+_EMPTY = {name: _empty(dim) for name, (dim, _c, _m) in _ROW_FIELDS.items()}
 
 
 def _masked(name: str, value: Any, mask: Any) -> Any:
@@ -128,9 +147,7 @@ def _rows(name: str, value: Any) -> np.ndarray:
     """A read-only (n, dim) float64 copy of ``obstacles`` or ``walls``, validated."""
     dim, cols, _mask = _ROW_FIELDS[name]
     if value is None:
-        arr = np.zeros((0, dim), dtype=np.float64)
-        arr.flags.writeable = False
-        return arr
+        return _EMPTY[name]
     try:
         arr = np.array(value, dtype=np.float64)  # a copy: the caller may reuse its buffer
     except (TypeError, ValueError) as exc:

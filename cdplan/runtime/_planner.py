@@ -277,7 +277,7 @@ class Planner:
     def _command(
         q: np.ndarray, action: np.ndarray, vel: np.ndarray, i: int, with_q: bool
     ) -> Command:
-        if not np.isfinite(q[i]).all():
+        if not math.isfinite(q[i].sum()):  # one reduction: any NaN or inf makes the sum so
             # inputs past float32's range (e.g. an obstacle 1e39 m away) poison q: stop
             # rather than act on an arbitrary argmax, so no input yields a non-finite command
             return _STOP
