@@ -1,8 +1,12 @@
 """The ``cdplan`` command. Each subcommand lives in its own module ``cdplan.cli._<name>``.
 
-A subcommand module defines ``register(subparsers)`` (argparse only, imports nothing heavy at
-module level) and ``run(args) -> int``; heavy layers (torch, gymnasium, pymavlink, viser) are
+A subcommand module declares ``HELP`` (its line in ``cdplan --help``), ``DESCRIPTION`` (the
+top of its own ``--help``), optionally ``EPILOG`` and ``FORMATTER_CLASS`` (default
+``argparse.HelpFormatter``), and two functions: ``add_arguments(parser)`` (argparse only,
+imports nothing heavy at module level) and ``run(args) -> int``. :func:`build_parser` creates
+each subparser from these in one loop; heavy layers (torch, gymnasium, pymavlink, viser) are
 imported inside ``run`` so ``cdplan --help`` stays fast and works with any subset of extras.
+Options several commands share are added by the helpers of :mod:`cdplan.cli._options`.
 """
 
 from __future__ import annotations
@@ -38,8 +42,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"cdplan {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in COMMANDS.values():
-        importlib.import_module(module).register(sub)
+    for name, module_name in COMMANDS.items():
+        module = importlib.import_module(module_name)
+        module.add_arguments(
+            sub.add_parser(
+                name,
+                help=module.HELP,
+                description=module.DESCRIPTION,
+                epilog=getattr(module, "EPILOG", None),
+                formatter_class=getattr(module, "FORMATTER_CLASS", argparse.HelpFormatter),
+            )
+        )
     return parser
 
 

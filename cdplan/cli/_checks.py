@@ -10,8 +10,10 @@ Each error is a ``ValueError`` naming the flag (the CLI prints it as one line, e
 
 from __future__ import annotations
 
+import argparse
 import os
 import tempfile
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 
@@ -62,3 +64,26 @@ def check_output_dir(path: str | os.PathLike[str], *, flag: str) -> None:
     if p.exists() and not p.is_dir():
         raise ValueError(f"{flag}: expected a folder, got the file {str(p)!r}")
     _check_can_create_in(p, flag=flag, path=p)
+
+
+def _dest(flag: str) -> str:
+    """The ``argparse`` attribute of a flag as the errors name it: ``--attack-seed`` ->
+    ``attack_seed``, ``-o/--output`` -> ``output`` (the long form)."""
+    return flag.rsplit("/", 1)[-1].removeprefix("--").replace("-", "_")
+
+
+def check_options(
+    args: argparse.Namespace,
+    *,
+    minimums: Mapping[str, int] | None = None,
+    files: Sequence[str] = (),
+) -> None:
+    """The common up-front checks of a command's parsed options, in this order: each
+    ``minimums`` flag's value ``>=`` its minimum (:func:`check_min`), then each ``files`` flag's
+    path writable as a file (:func:`check_output_file`). Flags are as the errors name them
+    (``"--cases"``, ``"-o/--output"``); the value is the attribute argparse stores them in.
+    """
+    for flag, minimum in (minimums or {}).items():
+        check_min(getattr(args, _dest(flag)), minimum, flag=flag)
+    for flag in files:
+        check_output_file(getattr(args, _dest(flag)), flag=flag)

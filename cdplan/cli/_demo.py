@@ -7,24 +7,23 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ._checks import check_min, check_output_file
+from ._checks import check_options
 
 #: What the demo compares by default: the bundled causal (CD-DRL-MP) and non-causal planners.
 DEFAULT_MODELS = ("cd-lstm-rl", "lstm-rl")
 
 
-def register(subparsers: Any) -> None:
-    p = subparsers.add_parser(
-        "demo",
-        help="run the bundled causal and non-causal planners over a test set, side by side",
-        description=(
-            "Run the bundled causal planner (cd-lstm-rl, CD-DRL-MP on LSTM-RL) and the bundled "
-            "non-causal planner (lstm-rl) through the same seeded test cases of the simulator "
-            "and print their success / collision / timeout rates, nav time and reward side by "
-            "side. Each planner is the ONNX runtime (cdplan.Planner), exactly as a robot embeds "
-            "it. Needs the [sim] extra."
-        ),
-    )
+HELP = "run the bundled causal and non-causal planners over a test set, side by side"
+DESCRIPTION = (
+    "Run the bundled causal planner (cd-lstm-rl, CD-DRL-MP on LSTM-RL) and the bundled "
+    "non-causal planner (lstm-rl) through the same seeded test cases of the simulator "
+    "and print their success / collision / timeout rates, nav time and reward side by "
+    "side. Each planner is the ONNX runtime (cdplan.Planner), exactly as a robot embeds "
+    "it. Needs the [sim] extra."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cases", type=int, default=100, help="number of test cases (default 100)")
     p.add_argument(
         "--obstacles",
@@ -57,9 +56,7 @@ def _fmt(x: Any, spec: str = ".3f") -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    check_min(args.cases, 1, flag="--cases")
-    check_min(args.seed, 0, flag="--seed")
-    check_output_file(args.json, flag="--json")
+    check_options(args, minimums={"--cases": 1, "--seed": 0}, files=["--json"])
 
     from rich.console import Console
     from rich.table import Table

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._checks import check_min, check_output_file
+from ._checks import check_options
 
 
 class _Given(argparse.Action):
@@ -19,19 +19,18 @@ class _Given(argparse.Action):
         namespace.given = namespace.given | {self.dest}
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "eval",
-        help="evaluate planners or baselines over seeded test sets (rates, nav time, reward, CIs)",
-        description=(
-            "Run each MODEL over seeded test cases of the simulator (split 'test', disjoint from "
-            "the training and validation cases) and print a table per model with 95% bootstrap "
-            "intervals and a per-obstacle-count breakdown. Planners run through cdplan.runtime "
-            "(the ONNX graph a robot embeds). Episodes run in parallel worker processes over "
-            "chunks of cases; results do not depend on --jobs. --suite NAME runs every family "
-            "of a benchmark suite instead (docs/benchmark.md). Needs the [eval] extra."
-        ),
-    )
+HELP = "evaluate planners or baselines over seeded test sets (rates, nav time, reward, CIs)"
+DESCRIPTION = (
+    "Run each MODEL over seeded test cases of the simulator (split 'test', disjoint from "
+    "the training and validation cases) and print a table per model with 95% bootstrap "
+    "intervals and a per-obstacle-count breakdown. Planners run through cdplan.runtime "
+    "(the ONNX graph a robot embeds). Episodes run in parallel worker processes over "
+    "chunks of cases; results do not depend on --jobs. --suite NAME runs every family "
+    "of a benchmark suite instead (docs/benchmark.md). Needs the [eval] extra."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "models",
         nargs="+",
@@ -190,6 +189,9 @@ def _csv_rows(results: dict[str, Any]) -> list[list[Any]]:
     return rows
 
 
+#: The minimums of the options a single set and a suite share, checked in this order.
+RUN_MINIMUMS = {"--seed": 0, "--jobs": 1, "--bootstrap": 1}
+
 #: Options that fix one test set, refused with --suite (each entry fixes its own).
 SET_OPTIONS = (
     ("--scenario", "scenario"),
@@ -205,13 +207,11 @@ def run(args: argparse.Namespace) -> int:
         return run_suite(args)
     if args.markdown is not None:
         raise ValueError("--markdown: only with --suite")
-    check_min(args.cases, 1, flag="--cases")
-    check_min(args.seed, 0, flag="--seed")
-    check_min(args.jobs, 1, flag="--jobs")
-    check_min(args.bootstrap, 1, flag="--bootstrap")
-    check_min(args.attack_seed, 0, flag="--attack-seed")
-    check_output_file(args.json, flag="--json")
-    check_output_file(args.csv, flag="--csv")
+    check_options(
+        args,
+        minimums={"--cases": 1, **RUN_MINIMUMS, "--attack-seed": 0},
+        files=["--json", "--csv"],
+    )
     from cdplan.eval.testsets import parse_attack, parse_obstacles
 
     obstacle_sets = parse_obstacles(args.obstacles)
@@ -301,11 +301,7 @@ def run_suite(args: argparse.Namespace) -> int:
     for flag, name in SET_OPTIONS:
         if name in args.given:
             raise ValueError(f"{flag}: not with --suite (each suite entry fixes its own)")
-    check_min(args.seed, 0, flag="--seed")
-    check_min(args.jobs, 1, flag="--jobs")
-    check_min(args.bootstrap, 1, flag="--bootstrap")
-    check_output_file(args.json, flag="--json")
-    check_output_file(args.markdown, flag="--markdown")
+    check_options(args, minimums=RUN_MINIMUMS, files=["--json", "--markdown"])
 
     from rich.console import Console
     from rich.table import Table

@@ -7,21 +7,19 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ._checks import check_min, check_output_file
+from ._checks import check_options
+
+HELP = "export a trained run to an ONNX planner graph and verify it"
+DESCRIPTION = (
+    "Export the trained decision module of a run directory (model.pt, else "
+    "checkpoint.pt) or of a .pt file to one ONNX graph with the versioned cdplan spec "
+    "in its metadata; run onnx.checker; check parity against torch on simulator and "
+    "random observations; time Planner.step; optionally quantize to int8. Prints the "
+    "report; exits 1 when parity fails. Needs the [train] extra."
+)
 
 
-def register(subparsers: Any) -> None:
-    p = subparsers.add_parser(
-        "export",
-        help="export a trained run to an ONNX planner graph and verify it",
-        description=(
-            "Export the trained decision module of a run directory (model.pt, else "
-            "checkpoint.pt) or of a .pt file to one ONNX graph with the versioned cdplan spec "
-            "in its metadata; run onnx.checker; check parity against torch on simulator and "
-            "random observations; time Planner.step; optionally quantize to int8. Prints the "
-            "report; exits 1 when parity fails. Needs the [train] extra."
-        ),
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("source", metavar="RUN_OR_CHECKPOINT", help="run directory or .pt file")
     p.add_argument("-o", "--output", required=True, help="path of the .onnx file to write")
     p.add_argument(
@@ -98,13 +96,10 @@ def _print_report(report: dict[str, Any]) -> None:
 
 def _check_args(args: argparse.Namespace) -> None:
     """Every argument error before torch is imported (that alone takes seconds)."""
-    check_min(args.samples, 1, flag="--samples")
-    check_min(args.opset, 17, flag="--opset")
-    check_min(args.fixed_obstacles, 1, flag="--fixed-obstacles")
+    check_options(args, minimums={"--samples": 1, "--opset": 17, "--fixed-obstacles": 1})
     if not Path(args.source).exists():
         raise ValueError(f"RUN_OR_CHECKPOINT: no such file or directory {args.source!r}")
-    check_output_file(args.output, flag="-o/--output")
-    check_output_file(args.json, flag="--json")
+    check_options(args, files=["-o/--output", "--json"])
 
 
 def run(args: argparse.Namespace) -> int:

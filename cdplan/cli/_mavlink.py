@@ -10,7 +10,7 @@ from cdplan._scenarios import SCENARIOS
 from ._dataclass_args import DataclassOptions
 from ._mock_autopilot import SIGNING_KEY_OPTION, signing_key
 
-_EPILOG = """\
+EPILOG = """\
 examples:
   cdplan mavlink --mock px4                      # mock + bridge: (0,-4) -> (0,4) at 2 m
   cdplan mavlink --mock ardupilot --json report.json --trajectory flight.csv
@@ -83,17 +83,17 @@ def _options() -> DataclassOptions[Any]:
     )
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "mavlink",
-        help="fly a PX4 / ArduPilot vehicle with the planner over MAVLink (or a mock: --mock)",
-        description="MAVLink 2 bridge: waits for the vehicle, takes off (PX4: OFFBOARD + arm;\n"
-        "ArduPilot: GUIDED + arm + takeoff), streams the planner's velocity setpoints every\n"
-        "tick with obstacles from other MAVLink systems / ADS-B, and prints a flight report.\n"
-        "Docs: docs/mavlink.md.",
-        epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+HELP = "fly a PX4 / ArduPilot vehicle with the planner over MAVLink (or a mock: --mock)"
+DESCRIPTION = (
+    "MAVLink 2 bridge: waits for the vehicle, takes off (PX4: OFFBOARD + arm;\n"
+    "ArduPilot: GUIDED + arm + takeoff), streams the planner's velocity setpoints every\n"
+    "tick with obstacles from other MAVLink systems / ADS-B, and prints a flight report.\n"
+    "Docs: docs/mavlink.md."
+)
+FORMATTER_CLASS = argparse.RawDescriptionHelpFormatter
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("connection")
     g.add_argument(
         "--mock",
@@ -225,10 +225,9 @@ def bridge_config(args: argparse.Namespace) -> tuple[Any, str | None]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ._checks import check_output_file
+    from ._checks import check_options
 
-    check_output_file(args.json, flag="--json")
-    check_output_file(args.trajectory, flag="--trajectory")
+    check_options(args, files=["--json", "--trajectory"])
     import sys
 
     from cdplan.bridges.mavlink import (

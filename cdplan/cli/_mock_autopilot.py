@@ -8,7 +8,7 @@ from typing import Any
 from .._scenarios import SCENARIOS
 from ._dataclass_args import DataclassOptions, arg_type
 
-_EPILOG = """\
+EPILOG = """\
 examples:
   cdplan mock-autopilot --flavor px4 --connection udpout:127.0.0.1:14540 --obstacles 5
   cdplan mock-autopilot --flavor ardupilot --traffic adsb --loss 10 --latency 0.05
@@ -100,17 +100,17 @@ def _options() -> tuple[DataclassOptions[Any], DataclassOptions[Any]]:
     return mock, faults
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "mock-autopilot",
-        help="run a mock PX4 / ArduPilot autopilot with ORCA obstacle vehicles (MAVLink 2, UDP)",
-        description="A separate process speaking real MAVLink 2 with PX4 or ArduPilot\n"
-        "conventions: system 1 is the vehicle (first-order velocity response); obstacle\n"
-        "vehicles (one system id and one MAVLink encoder each) cross its path, driven by the\n"
-        "simulator's ORCA. Docs: docs/mavlink.md.",
-        epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+HELP = "run a mock PX4 / ArduPilot autopilot with ORCA obstacle vehicles (MAVLink 2, UDP)"
+DESCRIPTION = (
+    "A separate process speaking real MAVLink 2 with PX4 or ArduPilot\n"
+    "conventions: system 1 is the vehicle (first-order velocity response); obstacle\n"
+    "vehicles (one system id and one MAVLink encoder each) cross its path, driven by the\n"
+    "simulator's ORCA. Docs: docs/mavlink.md."
+)
+FORMATTER_CLASS = argparse.RawDescriptionHelpFormatter
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     mock, faults = _options()
     mock.add_to(p.add_argument_group("mock (cdplan.bridges.mavlink.MockConfig)"))
     faults.add_to(p.add_argument_group("faults (cdplan.bridges.mavlink.FaultConfig)"))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._checks import check_min
+from ._checks import check_options
 
 #: Kept here as plain data so ``cdplan --help`` imports nothing heavy (tests check the sync).
 PROTOCOL_NAMES = ("table1", "table2", "table3", "table4", "table5", "fig4", "fig5")
@@ -23,22 +23,21 @@ def _int_list(text: str, option: str) -> list[int]:
     return values
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "reproduce",
-        help="reproduce one of the paper's tables / figures (table1..table5, fig4, fig5)",
-        description=(
-            "Run one of the paper's experiments with the deployed ONNX planners and write "
-            "PROTOCOL.json, PROTOCOL.md (the paper's numbers beside ours), episodes.csv.gz and, "
-            "for figures, PROTOCOL.png into --out. Planners come from the training runs "
-            "RUNS/paper-lstm-rl-{noncausal,causal}-s{SEED}/model.onnx (table5: "
-            "RUNS/t5-lstm-rl-...; trained on 5 obstacles), or from --models. Protocols: table1 "
-            "(sets of 100..1500 cases), table2 (Levene + t-test over table1's sets), table3 "
-            "(500 cases per obstacle count 1..10), table4 (no attack + 8 attacks), table5 "
-            "(seen / unseen obstacle counts), fig4 (trajectories), fig5 (metrics vs attack). "
-            "Needs the [eval] extra ([train] too for --train-missing or to export a run)."
-        ),
-    )
+HELP = "reproduce one of the paper's tables / figures (table1..table5, fig4, fig5)"
+DESCRIPTION = (
+    "Run one of the paper's experiments with the deployed ONNX planners and write "
+    "PROTOCOL.json, PROTOCOL.md (the paper's numbers beside ours), episodes.csv.gz and, "
+    "for figures, PROTOCOL.png into --out. Planners come from the training runs "
+    "RUNS/paper-lstm-rl-{noncausal,causal}-s{SEED}/model.onnx (table5: "
+    "RUNS/t5-lstm-rl-...; trained on 5 obstacles), or from --models. Protocols: table1 "
+    "(sets of 100..1500 cases), table2 (Levene + t-test over table1's sets), table3 "
+    "(500 cases per obstacle count 1..10), table4 (no attack + 8 attacks), table5 "
+    "(seen / unseen obstacle counts), fig4 (trajectories), fig5 (metrics vs attack). "
+    "Needs the [eval] extra ([train] too for --train-missing or to export a run)."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("protocol", choices=PROTOCOL_NAMES, help="the experiment to run")
     p.add_argument(
         "--models",
@@ -112,14 +111,10 @@ def run(args: argparse.Namespace) -> int:
     sizes = None if args.sizes is None else _int_list(args.sizes, "--sizes")
     if sizes is not None and 0 in sizes:
         raise ValueError(f"--sizes: expected sizes >= 1, got {args.sizes!r}")
-    for value, minimum, flag in (
-        (args.cases, 1, "--cases"),
-        (args.jobs, 1, "--jobs"),
-        (args.test_seed, 0, "--test-seed"),
-        (args.case, 0, "--case"),
-        (args.bootstrap, 1, "--bootstrap"),
-    ):
-        check_min(value, minimum, flag=flag)
+    check_options(
+        args,
+        minimums={"--cases": 1, "--jobs": 1, "--test-seed": 0, "--case": 0, "--bootstrap": 1},
+    )
 
     from rich.console import Console
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from cdplan.files import atomic_write_json
 
-from ._checks import check_min, check_output_file
+from ._checks import check_options, check_output_file
 
 
 def parse_obstacles(text: str) -> int | tuple[int, int]:
@@ -18,13 +18,14 @@ def parse_obstacles(text: str) -> int | tuple[int, int]:
     return parse_obstacle_count(text)
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "sim",
-        help="run a baseline policy (ORCA, straight-to-goal) over seeded test cases",
-        description="Run a baseline robot policy in the CrowdNav-compatible simulator over a "
-        "seeded case set and print success / collision / timeout rates, nav time and reward.",
-    )
+HELP = "run a baseline policy (ORCA, straight-to-goal) over seeded test cases"
+DESCRIPTION = (
+    "Run a baseline robot policy in the CrowdNav-compatible simulator over a "
+    "seeded case set and print success / collision / timeout rates, nav time and reward."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", choices=["orca", "straight"], default="orca")
     from cdplan._scenarios import SCENARIOS  # the registry; dependency-free
 
@@ -55,8 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     check_output_file(args.json, flag="--json")
     obstacles = parse_obstacles(args.obstacles)
-    check_min(args.cases, 1, flag="--cases")
-    check_min(args.seed, 0, flag="--seed")
+    check_options(args, minimums={"--cases": 1, "--seed": 0})
 
     from rich.console import Console
     from rich.table import Table

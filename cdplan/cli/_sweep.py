@@ -9,25 +9,24 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
-from ._checks import check_min, check_output_dir
+from ._checks import check_options, check_output_dir
 
 if TYPE_CHECKING:
     from cdplan.sweep.spec import SweepSpec
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "sweep",
-        help="train and evaluate a grid (backbone x state x scenario x seed x preset), one table",
-        description=(
-            "Train, export and evaluate every cell of SPEC.toml's grid into OUT/runs/<cell>/ "
-            "(result.json when done), then write OUT/table.{md,csv,json}: per (backbone, "
-            "state, scenario, preset) the mean over seeds with a 95% t-interval, and a row per "
-            "seed. Restarting skips done cells and resumes the others from their checkpoints; "
-            "a failed cell (error.txt) does not stop the others (exit status 1). "
-            "See docs/sweeps.md."
-        ),
-    )
+HELP = "train and evaluate a grid (backbone x state x scenario x seed x preset), one table"
+DESCRIPTION = (
+    "Train, export and evaluate every cell of SPEC.toml's grid into OUT/runs/<cell>/ "
+    "(result.json when done), then write OUT/table.{md,csv,json}: per (backbone, "
+    "state, scenario, preset) the mean over seeds with a 95% t-interval, and a row per "
+    "seed. Restarting skips done cells and resumes the others from their checkpoints; "
+    "a failed cell (error.txt) does not stop the others (exit status 1). "
+    "See docs/sweeps.md."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("spec", metavar="SPEC.toml", help="the sweep spec (docs/sweeps.md)")
     p.add_argument(
         "--backend",
@@ -88,8 +87,7 @@ def _dry_run(spec: SweepSpec) -> int:
 def run(args: argparse.Namespace) -> int:
     from cdplan.sweep.spec import load_spec
 
-    check_min(args.jobs, 1, flag="--jobs")
-    check_min(args.torch_threads, 1, flag="--torch-threads")
+    check_options(args, minimums={"--jobs": 1, "--torch-threads": 1})
     spec = load_spec(args.spec)
     changes = {
         k: v

@@ -21,14 +21,15 @@ def _options() -> DataclassOptions[Any]:
     return DataclassOptions(TrainConfig)
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "train",
-        help="train a decision module (ORCA imitation, then RL)",
-        description="Train a planner: ORCA imitation warm start, then value-based RL "
-        "(paper Algorithm 1). Writes log.csv, checkpoint.pt, model.pt and summary.json to "
-        "--out. See docs/training.md.",
-    )
+HELP = "train a decision module (ORCA imitation, then RL)"
+DESCRIPTION = (
+    "Train a planner: ORCA imitation warm start, then value-based RL "
+    "(paper Algorithm 1). Writes log.csv, checkpoint.pt, model.pt and summary.json to "
+    "--out. See docs/training.md."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     from cdplan.train.config import PRESETS
 
     p.add_argument(

@@ -21,13 +21,11 @@ modes:
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "view",
-        help="3D viewer in the browser: watch, compare, record and replay planners",
-        description=DESCRIPTION,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+HELP = "3D viewer in the browser: watch, compare, record and replay planners"
+FORMATTER_CLASS = argparse.RawDescriptionHelpFormatter
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; next free if taken)")
     from cdplan._scenarios import SCENARIOS  # the registry; dependency-free
