@@ -18,3 +18,20 @@ def model_dir() -> Path:
     checks that they equal fresh exports and regenerates them.
     """
     return MODELS_DIR
+
+
+@pytest.fixture(scope="session")
+def summary_keys() -> frozenset[str]:
+    """The keys of a ``--json`` run summary of ``cdplan sim`` and of each model of ``cdplan
+    eval``: the metrics of :func:`cdplan.sim.summarize` and the episode records."""
+    return frozenset(
+        {
+            "success_rate",
+            "collision_rate",
+            "timeout_rate",
+            "nav_time",
+            "reward",
+            "cases",
+            "episodes",
+        }
+    )

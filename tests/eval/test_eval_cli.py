@@ -10,16 +10,6 @@ import pytest
 
 from cdplan.cli import build_parser, main
 
-SIM_KEYS = {
-    "success_rate",
-    "collision_rate",
-    "timeout_rate",
-    "nav_time",
-    "reward",
-    "cases",
-    "episodes",
-}
-
 
 def _run(argv):
     args = build_parser().parse_args(argv)
@@ -28,7 +18,7 @@ def _run(argv):
     return import_module(f"cdplan.cli._{args.command}").run(args)
 
 
-def test_eval_json_keys_and_breakdown(tmp_path, planner_files):
+def test_eval_json_keys_and_breakdown(tmp_path, planner_files, summary_keys):
     out, table = tmp_path / "e.json", tmp_path / "e.csv"
     rc = main(
         [
@@ -54,7 +44,7 @@ def test_eval_json_keys_and_breakdown(tmp_path, planner_files):
     res = json.loads(out.read_text())
     assert set(res["models"]) == {"orca", "c"}
     for m in res["models"].values():
-        assert SIM_KEYS <= set(m)
+        assert summary_keys <= set(m)
         assert {"spec", "settings", "by_obstacles", "sets", "ci95"} <= set(m)
         assert m["cases"] == 6 and len(m["episodes"]) == 6
         assert set(m["by_obstacles"]) == {"1", "4"}

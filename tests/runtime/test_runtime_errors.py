@@ -85,13 +85,16 @@ def test_bundled_name_errors():
         bundled_model_path("sarl")
 
 
+def _model_spec(state_name: str, **fields) -> ModelSpec:
+    """An LSTM-RL ModelSpec of the state ``state_name`` at dt 0.25 s, gamma 0.9; ``fields``
+    add to or replace those."""
+    base = {"backbone": "lstm-rl", "state": state_spec(state_name), "dt": 0.25, "gamma": 0.9}
+    return ModelSpec(**{"state_name": state_name, **base, **fields})
+
+
 def test_model_spec_round_trip():
-    spec = ModelSpec(
-        backbone="lstm-rl",
-        state_name="v6",
-        state=state_spec("v6"),
-        dt=0.25,
-        gamma=0.9,
+    spec = _model_spec(
+        "v6",
         fixed_obstacles=4,
         training={"scenario": "circle-crossing"},
         provenance={"cdplan_version": "0"},
@@ -109,11 +112,4 @@ def test_model_spec_round_trip():
     with pytest.raises(
         ValueError, match=re.escape("field 'fixed_obstacles' expected null or an integer >= 1")
     ):
-        ModelSpec(
-            backbone="x",
-            state_name="causal",
-            state=state_spec("causal"),
-            dt=0.25,
-            gamma=0.9,
-            fixed_obstacles=0,
-        )
+        _model_spec("causal", backbone="x", fixed_obstacles=0)

@@ -149,7 +149,7 @@ def test_observation_validation_via_runtime():
         as_observation(dict(obs, obstacle_mask=np.ones(2, np.int8)))
 
 
-def test_cli_json(tmp_path, capsys):
+def test_cli_json(tmp_path, capsys, summary_keys):
     path = tmp_path / "out" / "sim.json"
     rc = main(
         [
@@ -169,17 +169,7 @@ def test_cli_json(tmp_path, capsys):
     )
     assert rc == 0
     data = json.loads(path.read_text())
-    for key in (
-        "success_rate",
-        "collision_rate",
-        "timeout_rate",
-        "nav_time",
-        "reward",
-        "cases",
-        "episodes",
-        "settings",
-    ):
-        assert key in data
+    assert summary_keys | {"settings"} <= set(data)
     assert data["cases"] == 6 and len(data["episodes"]) == 6
     assert data["settings"]["obstacles"] == [1, 4] and data["settings"]["seed"] == 3
     assert {

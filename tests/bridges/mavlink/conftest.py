@@ -57,6 +57,17 @@ class Flight:
         return [e.text for e in self.mock.vehicle.events]
 
 
+def _bridge(
+    connection: str, base: dict, bridge_kw: dict | None, planner: Any, **kwargs: Any
+) -> MavlinkBridge:
+    """A bridge on ``connection`` with the config ``base`` updated by ``bridge_kw``, flying
+    ``planner`` (None: straight to the goal); ``kwargs`` go to :class:`MavlinkBridge`."""
+    if planner is None:
+        planner, _ = load_planner("straight")
+    config = BridgeConfig(connection=connection, **{**base, **(bridge_kw or {})})
+    return MavlinkBridge(config=config, planner=planner, **kwargs)
+
+
 def fly(
     mock_kw: dict | None = None,
     bridge_kw: dict | None = None,
@@ -76,15 +87,8 @@ def fly(
     )
     thread = threading.Thread(target=mock.run, daemon=True)
     thread.start()
-    if planner is None:
-        planner, _ = load_planner("straight")
-    bridge = MavlinkBridge(
-        config=BridgeConfig(
-            connection=f"udpin:127.0.0.1:{port}", **{**SHORT_BRIDGE, **(bridge_kw or {})}
-        ),
-        planner=planner,
-        planner_name="test",
-        link=link,
+    bridge = _bridge(
+        f"udpin:127.0.0.1:{port}", SHORT_BRIDGE, bridge_kw, planner, planner_name="test", link=link
     )
     try:
         report = bridge.fly()
@@ -269,13 +273,11 @@ def sim_fly(
     """Fly the bridge against :class:`SimTransport` on a fake clock (deterministic, ~0.1 s)."""
     clock = FakeClock()
     sim = SimTransport(clock=clock, **sim_kw)
-    if planner is None:
-        planner, _ = load_planner("straight")
-    bridge = MavlinkBridge(
-        config=BridgeConfig(
-            connection="udpin:127.0.0.1:14540", **{**SIM_BRIDGE, **(bridge_kw or {})}
-        ),
-        planner=planner,
+    bridge = _bridge(
+        "udpin:127.0.0.1:14540",
+        SIM_BRIDGE,
+        bridge_kw,
+        planner,
         planner_name="sim",
         transport=sim,
         clock=clock,
