@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 from typing import Any
 
+from .._text import value_text
 from ._checks import check_options
+from ._options import add_run_report_options
 
 #: What the demo compares by default: the bundled causal (CD-DRL-MP) and non-causal planners.
 DEFAULT_MODELS = ("cd-lstm-rl", "lstm-rl")
@@ -47,12 +48,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--threads", type=int, default=1, help="onnxruntime threads per planner (default 1)"
     )
-    p.add_argument("--json", type=Path, default=None, help="also write the metrics as JSON here")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _fmt(x: Any, spec: str = ".3f") -> str:
-    return "-" if x is None else format(x, spec)
+    add_run_report_options(p, json_help="also write the metrics as JSON here")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -110,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         ("wall time (s)", "wall_time_s", ".1f"),
     ]
     for label, key, spec in rows:
-        table.add_row(label, *(_fmt(r[key], spec) for r in results.values()))
+        table.add_row(label, *(value_text(r[key], spec) for r in results.values()))
     Console().print(table)
     if args.json is not None:
         settings = {

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from .._text import value_text
 from ._checks import check_options
 
 
@@ -129,10 +130,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="with --suite: write the summary and the per-entry tables as markdown",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _fmt(x: Any, spec: str = ".3f") -> str:
-    return "-" if x is None else format(x, spec)
 
 
 def _ci(ci: Any, spec: str = ".3f") -> str:
@@ -262,7 +259,7 @@ def run(args: argparse.Namespace) -> int:
         t.add_column("95% CI (bootstrap over cases)", justify="right")
         t.add_row("cases", str(m["cases"]), "")
         for name, key, spec in METRIC_ROWS:
-            t.add_row(name, _fmt(m[key], spec), _ci(m["ci95"].get(key), spec))
+            t.add_row(name, value_text(m[key], spec), _ci(m["ci95"].get(key), spec))
         t.add_row("decisions", str(m["decisions"]), "")
         t.add_row("compute (s)", f"{m['compute_s']:.1f}", "")
         console.print(t)
@@ -276,11 +273,11 @@ def run(args: argparse.Namespace) -> int:
                 b.add_row(
                     n,
                     str(g["cases"]),
-                    _fmt(g["success_rate"]),
-                    _fmt(g["collision_rate"]),
-                    _fmt(g["timeout_rate"]),
-                    _fmt(g["nav_time"]),
-                    _fmt(g["reward"], ".4f"),
+                    value_text(g["success_rate"]),
+                    value_text(g["collision_rate"]),
+                    value_text(g["timeout_rate"]),
+                    value_text(g["nav_time"]),
+                    value_text(g["reward"], ".4f"),
                 )
             console.print(b)
     console.print(f"wall time {results['wall_time_s']:.1f} s ({results['settings']['jobs']} jobs)")

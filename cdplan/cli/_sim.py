@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 from cdplan.files import atomic_write_json
 
 from ._checks import check_options, check_output_file
+from ._options import add_run_report_options
 
 
 def parse_obstacles(text: str) -> int | tuple[int, int]:
@@ -49,8 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--attack-delta", type=float, default=0.0, help="position attack: delta in m (default 0)"
     )
-    p.add_argument("--json", type=Path, default=None, help="write results (and episodes) here")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_run_report_options(p, json_help="write results (and episodes) here")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from .._scenarios import SCENARIOS
+from .._text import value_text
 
 if TYPE_CHECKING:
     from cdplan.sim import ModelRef
@@ -251,14 +252,10 @@ def suite_result(
     }
 
 
-def _value(x: Any, spec: str) -> str:
-    return "-" if x is None else format(x, spec)
-
-
 def cell_text(cell: Mapping[str, Any], key: str, spec: str = ".3f") -> str:
     """``"0.930 [0.880, 0.970]"``; ``"-"`` for a value that is None (e.g. no successes)."""
     ci = (cell.get("ci95") or {}).get(key)
-    text = _value(cell.get(key), spec)
+    text = value_text(cell.get(key), spec)
     return text if ci is None else f"{text} [{ci[0]:{spec}}, {ci[1]:{spec}}]"
 
 

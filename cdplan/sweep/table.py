@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .._text import value_text
 from ._files import write_json, write_text
 from .spec import Cell, SweepSpec
 
@@ -98,14 +99,10 @@ def build_table(spec: SweepSpec, results: Mapping[str, Mapping[str, Any]]) -> di
     }
 
 
-def _fmt(x: Any, spec: str = ".3f") -> str:
-    return "-" if x is None else format(x, spec)
-
-
 def _cell_text(value: Any, ci: Any, metric: str) -> str:
     f = _FORMATS.get(metric, ".3f")
-    text = _fmt(value, f)
-    return text if ci is None else f"{text} [{_fmt(ci[0], f)}, {_fmt(ci[1], f)}]"
+    text = value_text(value, f)
+    return text if ci is None else f"{text} [{value_text(ci[0], f)}, {value_text(ci[1], f)}]"
 
 
 def render_markdown(table: Mapping[str, Any]) -> str:
