@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._checks import check_min, check_output_file
+from .._text import value_text
+from ._checks import check_options
 
 
 class _Given(argparse.Action):
@@ -19,19 +20,18 @@ class _Given(argparse.Action):
         namespace.given = namespace.given | {self.dest}
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser(
-        "eval",
-        help="evaluate planners or baselines over seeded test sets (rates, nav time, reward, CIs)",
-        description=(
-            "Run each MODEL over seeded test cases of the simulator (split 'test', disjoint from "
-            "the training and validation cases) and print a table per model with 95% bootstrap "
-            "intervals and a per-obstacle-count breakdown. Planners run through cdplan.runtime "
-            "(the ONNX graph a robot embeds). Episodes run in parallel worker processes over "
-            "chunks of cases; results do not depend on --jobs. --suite NAME runs every family "
-            "of a benchmark suite instead (docs/benchmark.md). Needs the [eval] extra."
-        ),
-    )
+HELP = "evaluate planners or baselines over seeded test sets (rates, nav time, reward, CIs)"
+DESCRIPTION = (
+    "Run each MODEL over seeded test cases of the simulator (split 'test', disjoint from "
+    "the training and validation cases) and print a table per model with 95% bootstrap "
+    "intervals and a per-obstacle-count breakdown. Planners run through cdplan.runtime "
+    "(the ONNX graph a robot embeds). Episodes run in parallel worker processes over "
+    "chunks of cases; results do not depend on --jobs. --suite NAME runs every family "
+    "of a benchmark suite instead (docs/benchmark.md). Needs the [eval] extra."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "models",
         nargs="+",
@@ -132,10 +132,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _fmt(x: Any, spec: str = ".3f") -> str:
-    return "-" if x is None else format(x, spec)
-
-
 def _ci(ci: Any, spec: str = ".3f") -> str:
     return "-" if ci is None else f"[{ci[0]:{spec}}, {ci[1]:{spec}}]"
 
@@ -190,6 +186,9 @@ def _csv_rows(results: dict[str, Any]) -> list[list[Any]]:
     return rows
 
 
+#: The minimums of the options a single set and a suite share, checked in this order.
+RUN_MINIMUMS = {"--seed": 0, "--jobs": 1, "--bootstrap": 1}
+
 #: Options that fix one test set, refused with --suite (each entry fixes its own).
 SET_OPTIONS = (
     ("--scenario", "scenario"),
@@ -205,13 +204,11 @@ def run(args: argparse.Namespace) -> int:
         return run_suite(args)
     if args.markdown is not None:
         raise ValueError("--markdown: only with --suite")
-    check_min(args.cases, 1, flag="--cases")
-    check_min(args.seed, 0, flag="--seed")
-    check_min(args.jobs, 1, flag="--jobs")
-    check_min(args.bootstrap, 1, flag="--bootstrap")
-    check_min(args.attack_seed, 0, flag="--attack-seed")
-    check_output_file(args.json, flag="--json")
-    check_output_file(args.csv, flag="--csv")
+    check_options(
+        args,
+        minimums={"--cases": 1, **RUN_MINIMUMS, "--attack-seed": 0},
+        files=["--json", "--csv"],
+    )
     from cdplan.eval.testsets import parse_attack, parse_obstacles
 
     obstacle_sets = parse_obstacles(args.obstacles)
@@ -262,7 +259,7 @@ def run(args: argparse.Namespace) -> int:
         t.add_column("95% CI (bootstrap over cases)", justify="right")
         t.add_row("cases", str(m["cases"]), "")
         for name, key, spec in METRIC_ROWS:
-            t.add_row(name, _fmt(m[key], spec), _ci(m["ci95"].get(key), spec))
+            t.add_row(name, value_text(m[key], spec), _ci(m["ci95"].get(key), spec))
         t.add_row("decisions", str(m["decisions"]), "")
         t.add_row("compute (s)", f"{m['compute_s']:.1f}", "")
         console.print(t)
@@ -276,11 +273,11 @@ def run(args: argparse.Namespace) -> int:
                 b.add_row(
                     n,
                     str(g["cases"]),
-                    _fmt(g["success_rate"]),
-                    _fmt(g["collision_rate"]),
-                    _fmt(g["timeout_rate"]),
-                    _fmt(g["nav_time"]),
-                    _fmt(g["reward"], ".4f"),
+                    value_text(g["success_rate"]),
+                    value_text(g["collision_rate"]),
+                    value_text(g["timeout_rate"]),
+                    value_text(g["nav_time"]),
+                    value_text(g["reward"], ".4f"),
                 )
             console.print(b)
     console.print(f"wall time {results['wall_time_s']:.1f} s ({results['settings']['jobs']} jobs)")
@@ -301,11 +298,7 @@ def run_suite(args: argparse.Namespace) -> int:
     for flag, name in SET_OPTIONS:
         if name in args.given:
             raise ValueError(f"{flag}: not with --suite (each suite entry fixes its own)")
-    check_min(args.seed, 0, flag="--seed")
-    check_min(args.jobs, 1, flag="--jobs")
-    check_min(args.bootstrap, 1, flag="--bootstrap")
-    check_output_file(args.json, flag="--json")
-    check_output_file(args.markdown, flag="--markdown")
+    check_options(args, minimums=RUN_MINIMUMS, files=["--json", "--markdown"])
 
     from rich.console import Console
     from rich.table import Table
