@@ -65,8 +65,9 @@ def training_goal_range(training: dict[str, Any]) -> float:
     """The farthest start-to-goal distance (m) of the robot in the run's training scenario.
 
     Measured on the first 64 training cases of its scenario (the robot's start and goal do not
-    depend on the obstacle draw in the arena scenarios; long routes vary and take the maximum).
-    A run without a recorded scenario gets the arena's 8 m.
+    depend on the obstacle draw in the arena scenarios; long routes vary and take the maximum);
+    with scenario ``mix``, the maximum over its families, 64 cases of each entry of the config's
+    ``scenario_mix``. A run without a recorded scenario gets the arena's 8 m.
     """
     from cdplan.runtime import ARENA_GOAL_DISTANCE_M
     from cdplan.sim import make_cases
@@ -74,9 +75,18 @@ def training_goal_range(training: dict[str, Any]) -> float:
     scenario = training.get("scenario")
     if not isinstance(scenario, str):
         return ARENA_GOAL_DISTANCE_M
-    obstacles = training.get("obstacles") or [1, 1]
-    cases = make_cases(scenario, 64, (int(obstacles[0]), int(obstacles[1])), "train", 0)
-    return max(float(np.hypot(*(np.subtract(c.robot_goal, c.robot_start)))) for c in cases)
+    if scenario == "mix":
+        from cdplan.train.config import check_mix
+
+        entries = [(n, lo, hi) for n, _w, lo, hi in check_mix(training["config"]["scenario_mix"])]
+    else:
+        obstacles = training.get("obstacles") or [1, 1]
+        entries = [(scenario, int(obstacles[0]), int(obstacles[1]))]
+    return max(
+        float(np.hypot(*(np.subtract(c.robot_goal, c.robot_start))))
+        for name, low, high in entries
+        for c in make_cases(name, 64, (low, high), "train", 0)
+    )
 
 
 def parity_samples(spec: Any, count: int, *, seed: int = 0) -> list[Sample]:

@@ -37,7 +37,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="paper",
         choices=list(PRESETS),
         help="paper: N_e 2000 (section 6.1); long: paper continued to 4000 episodes; "
-        "crowdnav: 10000 episodes; smoke: seconds (default: paper)",
+        "crowdnav: 10000 episodes; smoke: seconds; mix: long on the scenario mix; mix-smoke: "
+        "smoke on a small mix (default: paper)",
     )
     p.add_argument("--out", required=True, help="run directory (created; e.g. runs/NAME)")
     p.add_argument(

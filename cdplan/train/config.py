@@ -6,7 +6,8 @@ its options from them (:mod:`cdplan.cli._dataclass_args`). Torch-free (standard 
 :mod:`cdplan.runtime` only), so ``cdplan train --help`` and argument errors never import torch.
 Presets: ``paper`` (N_e = 2000, section 6.1 values), ``long`` (``paper`` continued to 4000
 episodes, same exploration schedule), ``crowdnav`` (CrowdNav's 10000-episode schedule and
-3000-episode imitation), ``smoke`` (seconds, for tests and CI).
+3000-episode imitation), ``smoke`` (seconds, for tests and CI); ``mix`` (``long``'s schedule
+on the scenario mix :data:`DEFAULT_MIX`) and ``mix-smoke`` (``smoke`` on :data:`SMOKE_MIX`).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from cdplan._scenarios import SCENARIOS
 from cdplan.runtime import STATE_VARIANTS
 
 #: The value-network backbones of :mod:`cdplan.train.backbones` (kept here, torch-free).
@@ -24,9 +26,93 @@ DEMO_TARGETS = ("mc", "td", "none")
 TIMEOUT_EPISODES = ("drop", "store")
 OPTIMIZERS = ("sgd", "adam")
 
+#: ``scenario`` value that draws each episode's family and obstacle count from ``scenario_mix``.
+MIX = "mix"
+#: One mix entry: (scenario family, weight, fewest obstacles, most obstacles), counts inclusive.
+MixEntry = tuple[str, float, int, int]
+#: The ``mix`` preset's distribution (docs/training.md, "Training on the mix"): the arena keeps
+#: 55 % of the episodes (the paper's circle-crossing 1-10 alone 30 %) so it must not get worse;
+#: open (0 pedestrians included: empty space), pillars, corridor and doorway teach the static
+#: geometry; circle-crossing 11-20 the denser crowds. Long routes stay out (episodes too long;
+#: the far-goal carrot of docs/runtime.md serves them).
+DEFAULT_MIX: tuple[MixEntry, ...] = (
+    ("circle-crossing", 0.30, 1, 10),
+    ("square-crossing", 0.15, 1, 10),
+    ("open", 0.15, 0, 10),
+    ("pillars", 0.10, 1, 10),
+    ("corridor", 0.10, 1, 10),
+    ("doorway", 0.10, 1, 10),
+    ("circle-crossing", 0.10, 11, 20),
+)
+#: :data:`DEFAULT_MIX` with small counts (the ``mix-smoke`` preset, tests).
+SMOKE_MIX: tuple[MixEntry, ...] = tuple(
+    (name, w, min(lo, 3), min(hi, 3)) if hi <= 10 else (name, w, 4, 5)
+    for name, w, lo, hi in DEFAULT_MIX
+)
 
-def _f(default: Any, doc: str, choices: tuple[str, ...] | None = None) -> Any:
-    meta: dict[str, Any] = {"help": doc}
+
+def parse_mix(text: str) -> tuple[MixEntry, ...]:
+    """``"circle-crossing:0.3:1-10,open:0.15:0-10"`` -> the :data:`MixEntry` tuple (each entry
+    ``family:weight:low-high``; a single count ``family:weight:5`` means ``5-5``).
+
+    Raises ``ValueError`` naming ``--scenario-mix`` on malformed text (the values themselves
+    are checked by :class:`TrainConfig`).
+    """
+    out: list[MixEntry] = []
+    for part in (p.strip() for p in str(text).split(",")):
+        try:
+            name, weight, counts = part.split(":")
+            low, _, high = counts.partition("-")
+            out.append((name.strip(), float(weight), int(low), int(high or low)))
+        except ValueError:
+            raise ValueError(
+                f"--scenario-mix: expected entries like circle-crossing:0.3:1-10 separated by "
+                f"commas, got {part!r}"
+            ) from None
+    return tuple(out)
+
+
+def check_mix(mix: Any) -> tuple[MixEntry, ...]:
+    """Normalise ``mix`` (entries as tuples or lists, e.g. from JSON) to a tuple of
+    :data:`MixEntry`; ``ValueError`` naming ``scenario_mix`` when an entry is malformed, names
+    an unknown scenario, has a weight that is not finite and > 0 or counts not 0 <= low <=
+    high."""
+    if isinstance(mix, (str, bytes)) or not isinstance(mix, (tuple, list)):
+        raise ValueError(f"scenario_mix: expected a sequence of entries, got {mix!r}")
+    out: list[MixEntry] = []
+    for entry in mix:
+        ok = isinstance(entry, (tuple, list)) and len(entry) == 4
+        if ok:
+            name, weight, low, high = entry
+            ok = (
+                isinstance(name, str)
+                and isinstance(weight, (int, float))
+                and not isinstance(weight, bool)
+                and all(isinstance(x, int) and not isinstance(x, bool) for x in (low, high))
+            )
+        if not ok:
+            raise ValueError(
+                f"scenario_mix: expected entries (family, weight, low, high), got {entry!r}"
+            )
+        if name not in SCENARIOS:
+            raise ValueError(f"scenario_mix: expected families of {list(SCENARIOS)}, got {name!r}")
+        if not (math.isfinite(weight) and weight > 0):
+            raise ValueError(f"scenario_mix: expected weights finite and > 0, got {weight!r}")
+        if not 0 <= low <= high:
+            raise ValueError(
+                f"scenario_mix: expected counts 0 <= low <= high, got {low}..{high} ({name})"
+            )
+        out.append((name, float(weight), int(low), int(high)))
+    return tuple(out)
+
+
+def _f(
+    default: Any,
+    doc: str,
+    choices: tuple[str, ...] | None = None,
+    **extra: Any,
+) -> Any:
+    meta: dict[str, Any] = {"help": doc, **extra}
     if choices is not None:
         meta["choices"] = choices
     return field(default=default, metadata=meta)
@@ -42,12 +128,20 @@ class TrainConfig:
         "state variant: noncausal {S_t}; causal {S_t, S_t-1, v_t-1}; v1..v6 as paper Table 7",
         tuple(STATE_VARIANTS),
     )
-    scenario: str = _f("circle-crossing", "training scenario: circle-crossing or square-crossing")
+    scenario: str = _f(
+        "circle-crossing",
+        "training scenario: circle-crossing or square-crossing, or mix (each episode's family "
+        "and obstacle count drawn from --scenario-mix; the obstacle range options are ignored)",
+    )
     obstacles_low: int = _f(1, "fewest obstacles in a training episode (drawn per episode)")
     obstacles_high: int = _f(10, "most obstacles in a training episode (drawn per episode)")
     seed: int = _f(0, "seed of network init, exploration, replay sampling and training cases")
     time_step: float = _f(0.25, "control period dt (s); also the look-ahead step")
-    time_limit: float = _f(25.0, "episode time limit (s); CrowdNav times out at limit - 1")
+    time_limit: float = _f(
+        25.0,
+        "episode time limit (s); CrowdNav times out at limit - 1. With scenario mix the "
+        "arena families get it, the route families it plus 1.5 * route / v_pref",
+    )
     gamma: float = _f(0.9, "discount per second at v_pref (q uses gamma^(dt * v_pref))")
     il_episodes: int = _f(1000, "ORCA demonstration episodes for the imitation warm start")
     il_epochs: int = _f(20, "passes over the demonstration set")
@@ -112,8 +206,25 @@ class TrainConfig:
         "velocities from the simulator instead of constant velocity (validation and the "
         "exported graph keep constant velocity)",
     )
+    # Training on the mix (docs/training.md, "Training on the mix").
+    scenario_mix: tuple[MixEntry, ...] = _f(
+        (),
+        "with --scenario mix: entries family:weight:low-high, comma-separated (weights "
+        "relative); empty = the mix preset's distribution. Must be empty for other scenarios",
+        parse=parse_mix,
+        metavar="FAMILY:W:LO-HI,...",
+    )
 
     def __post_init__(self) -> None:
+        if self.scenario == MIX:
+            object.__setattr__(self, "scenario_mix", check_mix(self.scenario_mix) or DEFAULT_MIX)
+        elif self.scenario_mix:
+            raise ValueError(
+                f"scenario_mix: expected none unless scenario is {MIX!r}, got "
+                f"{len(self.scenario_mix)} entries with scenario {self.scenario!r}"
+            )
+        else:
+            object.__setattr__(self, "scenario_mix", ())
         if self.backbone not in BACKBONES:
             raise ValueError(f"backbone: expected one of {list(BACKBONES)}, got {self.backbone!r}")
         if self.state not in STATE_VARIANTS:
@@ -171,7 +282,14 @@ class TrainConfig:
 
     @property
     def max_obstacles(self) -> int:
-        """Padding size of stored causal states (>= 1 so every obstacle axis is non-empty)."""
+        """Obstacle rows of stored causal states and decision inputs (>= 1 so every obstacle
+        axis is non-empty): ``obstacles_high``; with scenario mix, the most rows any entry of
+        the mix fills, pedestrians + pillars + wall rows (:func:`cdplan.train.mix.mix_rows`,
+        imports the simulator)."""
+        if self.scenario == MIX:
+            from .mix import mix_rows
+
+            return mix_rows(self.scenario_mix)
         return max(self.obstacles_high, 1)
 
     def epsilon(self, episode: int) -> float:
@@ -249,6 +367,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         "time_limit": 12.0,
     },
 }
+# The scenario mix on ``long``'s schedule (to be rebased onto the fast preset once it exists).
+PRESETS["mix"] = {**PRESETS["long"], "scenario": MIX, "scenario_mix": DEFAULT_MIX}
+# Seconds, as smoke: the mix pipeline end to end (every family, small counts).
+PRESETS["mix-smoke"] = {**PRESETS["smoke"], "scenario": MIX, "scenario_mix": SMOKE_MIX}
 
 
 def preset(name: str, **overrides: Any) -> TrainConfig:

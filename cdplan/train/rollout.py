@@ -19,7 +19,7 @@ import torch
 from cdplan.runtime import N_ACTIONS, as_observation, pack_inputs, unit_action_set
 
 from .causal import CausalArrays, causal_state, history_buffer
-from .config import TrainConfig
+from .config import MIX, TrainConfig
 from .decision import DecisionModule
 
 if TYPE_CHECKING:
@@ -48,17 +48,29 @@ class EpisodeResult:
 
 
 def make_envs(cfg: TrainConfig, n: int) -> list:
-    """``n`` velocity-mode envs configured like the training scenario."""
+    """``n`` velocity-mode envs configured like the training scenario.
+
+    With scenario mix the envs replay cases of any family of the mix: padded to its rows and
+    walls (:mod:`cdplan.train.mix`), each episode's time limit set by :func:`run_group`.
+    """
     from cdplan.sim import CrowdNavEnv
 
+    if cfg.scenario == MIX:
+        from .mix import mix_walls
+
+        layout = {"max_obstacles": cfg.max_obstacles, "max_walls": mix_walls(cfg.scenario_mix)}
+        scenario, obstacles = "circle-crossing", 0  # replayed cases only: never drawn here
+    else:
+        layout = {"max_obstacles": cfg.max_obstacles}
+        scenario, obstacles = cfg.scenario, (cfg.obstacles_low, cfg.obstacles_high)
     return [
         CrowdNavEnv(
-            scenario=cfg.scenario,
-            obstacles=(cfg.obstacles_low, cfg.obstacles_high),
-            max_obstacles=cfg.max_obstacles,
+            scenario=scenario,
+            obstacles=obstacles,
             time_step=cfg.time_step,
             time_limit=cfg.time_limit,
             action_mode="velocity",
+            **layout,
         )
         for _ in range(n)
     ]
@@ -106,6 +118,10 @@ def run_group(
     results: list[EpisodeResult | None] = [None] * n
     for i in range(n):
         o, _ = envs[i].reset(options={"case": cases[i]})
+        if cfg.scenario == MIX:  # the env's own rule would be its (arena) scenario's
+            from .mix import case_time_limit
+
+            envs[i].time_limit = case_time_limit(cfg, cases[i])
         obs.append(as_observation(o))
     active = list(range(n))
     while active:

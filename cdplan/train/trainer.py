@@ -49,6 +49,7 @@ from .checkpoint import (
 from .config import TrainConfig
 from .decision import DecisionModule
 from .features import RPART_V_PREF
+from .mix import training_cases
 from .replay import ReplayMemory, prepare_raw, prepared_value_input, stack_raw
 from .rollout import EpisodeResult, make_envs, run_group
 
@@ -159,16 +160,7 @@ class _Run:
         atomic_write(self.out / LOG_NAME, buf.getvalue())
 
     def cases(self, start: int, n: int) -> list:
-        from cdplan.sim import make_cases
-
-        return make_cases(
-            self.cfg.scenario,
-            n,
-            (self.cfg.obstacles_low, self.cfg.obstacles_high),
-            "train",
-            self.cfg.seed,
-            start=start,
-        )
+        return training_cases(self.cfg, "train", start, n)
 
     def state_dict(self) -> dict[str, Any]:
         return {
@@ -300,16 +292,8 @@ class _Run:
 
     def validate(self, n_cases: int) -> dict[str, Any]:
         """Greedy episodes on the first ``n_cases`` validation cases; logs a ``val`` row."""
-        from cdplan.sim import make_cases
-
         cfg = self.cfg
-        cases = make_cases(
-            cfg.scenario,
-            n_cases,
-            (cfg.obstacles_low, cfg.obstacles_high),
-            "val",
-            cfg.seed,
-        )
+        cases = training_cases(cfg, "val", 0, n_cases)
         results: list[EpisodeResult] = []
         k = cfg.parallel_envs
         for start in range(0, len(cases), k):

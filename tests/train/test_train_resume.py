@@ -12,11 +12,10 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from run_files import log_rows, value_weights  # noqa: E402
+from run_files import Killed, kill_after_row, log_rows, value_weights  # noqa: E402
 
 from cdplan.train import preset, train  # noqa: E402
 from cdplan.train.checkpoint import CHECKPOINT_NAME  # noqa: E402
-from cdplan.train.trainer import _Run  # noqa: E402
 
 CFG = preset(
     "smoke",
@@ -36,10 +35,6 @@ CFG = preset(
 )
 
 
-class Killed(Exception):
-    """Stands in for SIGKILL: raised out of the trainer at a chosen log row."""
-
-
 def _rows(run_dir):
     return log_rows(run_dir / "log.csv")
 
@@ -48,18 +43,6 @@ def _rows(run_dir):
 def unbroken(tmp_path_factory):
     out = tmp_path_factory.mktemp("unbroken")
     return out, train(CFG, out)
-
-
-def kill_after_row(monkeypatch, phase: str, episode: int) -> None:
-    """Make the trainer raise :class:`Killed` right after it logs this row."""
-    log = _Run.log
-
-    def log_then_kill(self, row):
-        log(self, row)
-        if row["phase"] == phase and row["episode"] == episode:
-            raise Killed(f"{phase} {episode}")
-
-    monkeypatch.setattr(_Run, "log", log_then_kill)
 
 
 def resume_equals_unbroken(run_dir, unbroken) -> None:

@@ -1,0 +1,246 @@
+"""Training on the scenario mix (docs/training.md, "Training on the mix"): the config and its
+presets, the seeded per-case draw, mixed lockstep groups, a smoke run that resumes equal to an
+unbroken one, and the export's goal range."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections import Counter
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from run_files import Killed, kill_after_row, log_rows, value_weights  # noqa: E402
+
+from cdplan.train import DecisionModule, TrainConfig, preset, train  # noqa: E402
+from cdplan.train.config import DEFAULT_MIX, SMOKE_MIX, parse_mix  # noqa: E402
+from cdplan.train.mix import case_time_limit, draw_entry, mix_rows, training_cases  # noqa: E402
+from cdplan.train.rollout import make_envs, run_group  # noqa: E402
+
+# Mixed groups of 4, checkpoints every 4 episodes: the kill lands between two of them.
+CFG = preset(
+    "mix-smoke",
+    il_episodes=4,
+    il_epochs=2,
+    rl_episodes=8,
+    batches_per_episode=2,
+    target_update=4,
+    checkpoint_every=4,
+    val_every=4,
+    val_cases=4,
+    final_val_cases=4,
+    timeout_episodes="store",
+)
+
+
+# -- config ----------------------------------------------------------------------------------
+def test_mix_presets_and_their_distribution():
+    cfg = preset("mix")
+    assert cfg.scenario == "mix" and cfg.scenario_mix == DEFAULT_MIX
+    # long's schedule (the fast preset's, once it lands)
+    assert (cfg.rl_episodes, cfg.epsilon_decay) == (4000, 0.2)
+    assert math.isclose(sum(w for _n, w, _lo, _hi in DEFAULT_MIX), 1.0)
+    assert {n for n, *_ in DEFAULT_MIX} == {
+        "circle-crossing",
+        "square-crossing",
+        "open",
+        "pillars",
+        "corridor",
+        "doorway",
+    }
+    assert max(hi for *_, hi in DEFAULT_MIX) == 20 and ("open", 0.15, 0, 10) in DEFAULT_MIX
+    assert cfg.max_obstacles == 20  # circle-crossing 20; pillars 10 + 6; corridor 10 + 2 walls
+    assert preset("mix-smoke").scenario_mix == SMOKE_MIX
+    assert preset("mix-smoke").max_obstacles == mix_rows(SMOKE_MIX) == 9  # pillars 3 + 6
+    # an empty mix with scenario mix is the default one (stored explicitly)
+    assert preset("smoke", scenario="mix").scenario_mix == DEFAULT_MIX
+    assert preset("paper").scenario_mix == ()
+
+
+def test_mix_config_round_trips_and_parses():
+    cfg = preset("mix")
+    assert TrainConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    text = "circle-crossing:0.7:1-10,open:0.3:0"
+    assert parse_mix(text) == (("circle-crossing", 0.7, 1, 10), ("open", 0.3, 0, 0))
+    with pytest.raises(ValueError, match=re.escape("--scenario-mix: expected entries like")):
+        parse_mix("circle-crossing:0.7")
+
+
+def test_cdplan_train_takes_a_mix(tmp_path):
+    from cdplan.cli import build_parser
+    from cdplan.cli._train import _options
+    from cdplan.train import PRESETS
+
+    def config(*extra: str) -> TrainConfig:
+        argv = ["train", "--out", str(tmp_path), "--preset", "smoke", "--scenario", "mix", *extra]
+        args = build_parser().parse_args(argv)
+        return _options().build(args, base=PRESETS[args.preset])
+
+    got = config("--scenario-mix", "open:1:0-2,doorway:3:1-4").scenario_mix
+    assert got == (("open", 1.0, 0, 2), ("doorway", 3.0, 1, 4))
+    assert config().scenario_mix == DEFAULT_MIX
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        (
+            {"scenario_mix": (("open", 1.0, 0, 3),)},
+            "scenario_mix: expected none unless scenario is 'mix', got 1 entries with scenario "
+            "'circle-crossing'",
+        ),
+        (
+            {"scenario": "mix", "scenario_mix": (("lava", 1.0, 0, 3),)},
+            "scenario_mix: expected families of ['circle-crossing', 'square-crossing', "
+            "'long-route', 'open', 'pillars', 'corridor', 'doorway'], got 'lava'",
+        ),
+        (
+            {"scenario": "mix", "scenario_mix": (("open", 0.0, 0, 3),)},
+            "scenario_mix: expected weights finite and > 0, got 0.0",
+        ),
+        (
+            {"scenario": "mix", "scenario_mix": (("open", 1.0, 4, 3),)},
+            "scenario_mix: expected counts 0 <= low <= high, got 4..3 (open)",
+        ),
+        (
+            {"scenario": "mix", "scenario_mix": (("open", 1.0, 3),)},
+            "scenario_mix: expected entries (family, weight, low, high), got ('open', 1.0, 3)",
+        ),
+    ],
+)
+def test_bad_mixes_are_refused(changes, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        preset("smoke", **changes)
+
+
+# -- the draw ----------------------------------------------------------------------------------
+def test_the_draw_is_seeded_and_follows_the_weights():
+    n = 2000
+    draws = [draw_entry(DEFAULT_MIX, 0, "train", i) for i in range(n)]
+    assert draws == [draw_entry(DEFAULT_MIX, 0, "train", i) for i in range(n)]
+    assert draws != [draw_entry(DEFAULT_MIX, 1, "train", i) for i in range(n)]
+    assert draws[:50] != [draw_entry(DEFAULT_MIX, 0, "val", i) for i in range(50)]
+    # each draw belongs to an entry (the two circle-crossing entries split at 10 / 11)
+    per_entry: Counter[int] = Counter()
+    for name, count in draws:
+        (k,) = [
+            k for k, (m, _w, lo, hi) in enumerate(DEFAULT_MIX) if m == name and lo <= count <= hi
+        ]
+        per_entry[k] += 1
+    for k, (_m, w, _lo, _hi) in enumerate(DEFAULT_MIX):
+        sigma = math.sqrt(n * w * (1 - w))
+        assert abs(per_entry[k] - n * w) < 5 * sigma, (k, per_entry[k])
+    counts = {c for name, c in draws if name == "open"}
+    assert counts == set(range(0, 11))  # empty open space included
+
+
+def test_training_cases_are_the_draw_and_independent_of_the_slice():
+    cfg = preset("mix")
+    cases = training_cases(cfg, "train", 0, 12)
+    assert cases[5:9] == training_cases(cfg, "train", 5, 4)
+    assert [(c.scenario, c.n_obstacles) for c in cases] == [
+        draw_entry(cfg.scenario_mix, cfg.seed, "train", i) for i in range(12)
+    ]
+    assert [c.origin for c in cases] == [
+        {"seed": 0, "split": "train", "index": i} for i in range(12)
+    ]
+    # not a mix: the config's scenario and range, as before
+    paper = preset("paper")
+    from cdplan.sim import make_cases
+
+    assert training_cases(paper, "val", 3, 2) == make_cases(
+        "circle-crossing", 2, (1, 10), "val", 0, start=3
+    )
+
+
+def test_time_limits_follow_the_family_rule():
+    cfg = preset("mix")
+    cases = {c.scenario: c for c in training_cases(cfg, "train", 0, 40)}
+    assert case_time_limit(cfg, cases["circle-crossing"]) == 25.0
+    c = cases["corridor"]
+    route = float(np.hypot(*np.subtract(c.robot_goal, c.robot_start)))
+    assert case_time_limit(cfg, c) == pytest.approx(25.0 + 1.5 * route / c.robot_v_pref)
+    assert case_time_limit(cfg.replace(time_limit=12.0), c) == pytest.approx(
+        12.0 + 1.5 * route / c.robot_v_pref
+    )
+
+
+# -- rollouts ----------------------------------------------------------------------------------
+def _mixed_group(cfg: TrainConfig, n: int) -> list:
+    """The first ``n`` train cases of distinct families (walls, pillars and the arena)."""
+    seen: dict[str, object] = {}
+    for c in training_cases(cfg, "train", 0, 60):
+        seen.setdefault(c.scenario, c)
+    want = ("doorway", "pillars", "circle-crossing", "corridor", "open", "square-crossing")
+    return [seen[name] for name in want[:n]]
+
+
+def test_a_lockstep_group_mixes_families():
+    cfg = CFG.replace(time_limit=4.0)  # short episodes: most time out
+    cases = _mixed_group(cfg, 4)
+    envs = make_envs(cfg, 4)
+    torch.manual_seed(0)
+    module = DecisionModule(backbone=cfg.backbone, state=cfg.state, dt=cfg.time_step)
+    results = run_group(envs, cases, range(4), cfg, module=module)
+    rows = cfg.max_obstacles
+    for case, r in zip(cases, results, strict=True):
+        assert {s.obstacles.shape[1] for s in r.states} == {rows}
+        first = r.states[0].mask[0]
+        # pedestrians, pillars, then one nearest-point row per wall
+        assert first.sum() == case.n_obstacles + case.n_pillars + len(case.walls)
+        if r.outcome == "timeout":
+            limit = case_time_limit(cfg, case)
+            # the env ends the first step that starts at or past limit - 1
+            dt = cfg.time_step
+            assert limit - 1 + dt - 1e-9 <= r.time < limit - 1 + 2 * dt
+    demos = run_group(envs, cases, range(4), cfg, demonstrator="orca")
+    assert [r.case_index for r in demos] == [0, 1, 2, 3]
+
+
+# -- a run -------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def unbroken(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mix_unbroken")
+    return out, train(CFG, out)
+
+
+def test_a_mix_run_completes_on_mixed_groups(unbroken):
+    out, summary = unbroken
+    assert summary["episodes"] == CFG.rl_episodes and summary["validation"]["cases"] == 4
+    groups = [training_cases(CFG, "train", s, 4) for s in (4, 8)]  # the two RL groups
+    assert all(len({c.scenario for c in g}) > 1 for g in groups)
+    written = json.loads((out / "summary.json").read_text())
+    assert written["config"]["scenario_mix"] == [list(e) for e in SMOKE_MIX]
+
+
+def test_a_killed_mix_run_resumes_equal_to_an_unbroken_one(unbroken, tmp_path, monkeypatch):
+    run = tmp_path / "killed"
+    kill_after_row(monkeypatch, "rl", 8)  # past the checkpoint at episode 4
+    with pytest.raises(Killed):
+        train(CFG, run)
+    monkeypatch.undo()
+    out, summary = unbroken
+    resumed = train(CFG, run, resume=True)
+    assert log_rows(run / "log.csv") == log_rows(out / "log.csv")
+    w1, w2 = value_weights(out), value_weights(run)
+    assert all(torch.equal(w1[k], w2[k]) for k in w1)
+    assert resumed["validation"] == summary["validation"]
+
+
+def test_the_export_records_the_mix_goal_range(unbroken, tmp_path):
+    from cdplan.runtime import Planner
+    from exporters._pipeline import export_run, training_goal_range
+
+    out, _ = unbroken
+    export_run(out, tmp_path / "m.onnx", samples=8)
+    spec = Planner.load(tmp_path / "m.onnx").spec
+    per_family = [
+        training_goal_range({"scenario": n, "obstacles": [lo, hi]}) for n, _w, lo, hi in SMOKE_MIX
+    ]
+    assert spec.goal_range_m == pytest.approx(max(per_family))
+    assert 8.0 < spec.goal_range_m <= 20.0  # open's routes reach 20 m
+    assert spec.training["scenario"] == "mix"
