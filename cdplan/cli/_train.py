@@ -12,13 +12,14 @@ import argparse
 from typing import Any
 
 from ._checks import check_output_dir
-from ._dataclass_args import DataclassOptions
+from ._dataclass_args import DataclassOptions, arg_type
 
 
 def _options() -> DataclassOptions[Any]:
-    from cdplan.train.config import TrainConfig
+    from cdplan.train.config import TrainConfig, parse_mix
 
-    return DataclassOptions(TrainConfig)
+    # arg_type: argparse would drop parse_mix's message otherwise
+    return DataclassOptions(TrainConfig, options={"scenario_mix": {"type": arg_type(parse_mix)}})
 
 
 HELP = "train a decision module (ORCA imitation, then RL)"

@@ -55,8 +55,9 @@ def parse_mix(text: str) -> tuple[MixEntry, ...]:
     """``"circle-crossing:0.3:1-10,open:0.15:0-10"`` -> the :data:`MixEntry` tuple (each entry
     ``family:weight:low-high``; a single count ``family:weight:5`` means ``5-5``).
 
-    Raises ``ValueError`` naming ``--scenario-mix`` on malformed text (the values themselves
-    are checked by :class:`TrainConfig`).
+    Raises ``ValueError`` saying what was expected on malformed text (``cdplan train`` puts
+    ``argument --scenario-mix:`` in front; the values themselves are checked by
+    :class:`TrainConfig`).
     """
     out: list[MixEntry] = []
     for part in (p.strip() for p in str(text).split(",")):
@@ -66,8 +67,7 @@ def parse_mix(text: str) -> tuple[MixEntry, ...]:
             out.append((name.strip(), float(weight), int(low), int(high or low)))
         except ValueError:
             raise ValueError(
-                f"--scenario-mix: expected entries like circle-crossing:0.3:1-10 separated by "
-                f"commas, got {part!r}"
+                f"expected entries like circle-crossing:0.3:1-10 separated by commas, got {part!r}"
             ) from None
     return tuple(out)
 
@@ -313,8 +313,13 @@ class TrainConfig:
         return self.replace(rl_episodes=rl_episodes, epsilon_decay=span / rl_episodes)
 
     def to_dict(self) -> dict[str, Any]:
-        """Every field by name (JSON-ready; tuples stay tuples until serialized)."""
-        return dataclasses.asdict(self)
+        """Every field by name (JSON-ready; tuples stay tuples until serialized), except
+        ``scenario_mix`` when the scenario is not mix (it is empty then), so every config
+        without a mix reads exactly as before the field existed."""
+        d = dataclasses.asdict(self)
+        if self.scenario != MIX:
+            del d["scenario_mix"]
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TrainConfig:

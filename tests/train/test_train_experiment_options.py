@@ -29,7 +29,6 @@ NEW_DEFAULTS = {
     "progress_kappa": 0.0,
     "autocast_bf16": False,
     "oracle_lookahead": False,
-    "scenario_mix": (),  # used with scenario mix only (docs/training.md, "Training on the mix")
 }
 #: The presets as they were before the experiment options existed (dumped from ``preset(name)
 #: .to_dict()`` then).

@@ -59,6 +59,7 @@ def test_mix_presets_and_their_distribution():
     # an empty mix with scenario mix is the default one (stored explicitly)
     assert preset("smoke", scenario="mix").scenario_mix == DEFAULT_MIX
     assert preset("paper").scenario_mix == ()
+    assert "scenario_mix" not in preset("paper").to_dict()  # non-mix configs read as before
 
 
 def test_mix_config_round_trips_and_parses():
@@ -66,11 +67,12 @@ def test_mix_config_round_trips_and_parses():
     assert TrainConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
     text = "circle-crossing:0.7:1-10,open:0.3:0"
     assert parse_mix(text) == (("circle-crossing", 0.7, 1, 10), ("open", 0.3, 0, 0))
-    with pytest.raises(ValueError, match=re.escape("--scenario-mix: expected entries like")):
-        parse_mix("circle-crossing:0.7")
+    message = "expected entries like circle-crossing:0.3:1-10 separated by commas, got 'open:1'"
+    with pytest.raises(ValueError, match=re.escape(message)):
+        parse_mix("circle-crossing:0.7:1-10,open:1")
 
 
-def test_cdplan_train_takes_a_mix(tmp_path):
+def test_cdplan_train_takes_a_mix(tmp_path, capsys):
     from cdplan.cli import build_parser
     from cdplan.cli._train import _options
     from cdplan.train import PRESETS
@@ -83,6 +85,9 @@ def test_cdplan_train_takes_a_mix(tmp_path):
     got = config("--scenario-mix", "open:1:0-2,doorway:3:1-4").scenario_mix
     assert got == (("open", 1.0, 0, 2), ("doorway", 3.0, 1, 4))
     assert config().scenario_mix == DEFAULT_MIX
+    with pytest.raises(SystemExit):
+        config("--scenario-mix", "open")
+    assert "argument --scenario-mix: expected entries like" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
