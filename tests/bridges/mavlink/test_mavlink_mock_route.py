@@ -7,6 +7,7 @@ import re
 import numpy as np
 import pytest
 
+from cdplan._scenarios import SCENARIOS
 from cdplan.bridges.mavlink import MockConfig, scenario_case
 
 
@@ -23,8 +24,7 @@ def test_long_route_case_starts_at_home_and_counts_vehicles_per_patch():
 @pytest.mark.parametrize(
     ("kw", "message"),
     [
-        ({"scenario": "maze"}, "scenario: expected one of ['circle-crossing', 'square-crossing', "
-                              "'long-route'], got 'maze'"),
+        ({"scenario": "maze"}, f"scenario: expected one of {list(SCENARIOS)}, got 'maze'"),
         ({"route_length_m": 500.0}, "route_length_m: expected a route of 20..200 m, got 500.0"),
     ],
 )  # fmt: skip
