@@ -109,6 +109,15 @@ class LSTMEncoder(nn.Module):
         w[:, ROW_FEATURE_DIM] = 0.0
         w[:h, ROW_FEATURE_DIM] = PAD_GATE_WEIGHT  # PyTorch gate order: input, forget, cell, output
 
+    def sort_order(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """[R, N] row indices in sequence order (padding first, then decreasing key): sorted
+        row j of :meth:`prepare` is input row ``order[:, j]`` (OREA's drops follow rows)."""
+        return torch.argsort(self._sort_key(rows, mask), dim=1, descending=True)
+
+    def _sort_key(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        key = distance_key(rows) if self.key == "distance" else criticality_key(rows)
+        return torch.where(mask > 0.5, key, _PAD_KEY)
+
     def prepare(
         self, rows: torch.Tensor, mask: torch.Tensor, *, drop_pad_row: bool = False
     ) -> torch.Tensor:
@@ -120,8 +129,7 @@ class LSTMEncoder(nn.Module):
         14]). From h0 = c0 = 0 a padding step leaves h = c = 0 exactly (module docstring), so
         the encoding is unchanged and the LSTM runs one step less per sequence.
         """
-        key = distance_key(rows) if self.key == "distance" else criticality_key(rows)
-        key = torch.where(mask > 0.5, key, _PAD_KEY)
+        key = self._sort_key(rows, mask)
         order = torch.argsort(key, dim=1, descending=True)
         if drop_pad_row:  # order[:, 1:] unless N = 1 (the pad row alone)
             n = key.shape[1]
@@ -165,6 +173,10 @@ class SARLEncoder(nn.Module):
 
     def reapply_constraints(self) -> None:
         """Nothing is frozen in SARL (kept for a uniform encoder interface)."""
+
+    def sort_order(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """[R, N] row indices: the identity (SARL keeps the input order)."""
+        return torch.arange(rows.shape[1]).expand(rows.shape[0], -1)
 
     def prepare(
         self, rows: torch.Tensor, mask: torch.Tensor, *, drop_pad_row: bool = False

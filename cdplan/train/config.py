@@ -23,6 +23,10 @@ BACKBONES = ("lstm-rl", "sarl", "crit-lstm")
 DEMO_TARGETS = ("mc", "td", "none")
 TIMEOUT_EPISODES = ("drop", "store")
 OPTIMIZERS = ("sgd", "adam")
+ICARL_PENALTIES = ("none", "rex")
+#: iCaRL's environments: obstacle-count groups of a batch (upper bounds, inclusive; counts are
+#: those of the valued state's first lag, so 0 falls in the first group and > 6 in the last).
+ICARL_GROUPS = (3, 6)
 
 
 def _f(default: Any, doc: str, choices: tuple[str, ...] | None = None) -> Any:
@@ -112,6 +116,30 @@ class TrainConfig:
         "velocities from the simulator instead of constant velocity (validation and the "
         "exported graph keep constant velocity)",
     )
+    # Paper Table 8's other causal methods on the same trainer (docs/training.md, "Table 8
+    # baselines: OREA and iCaRL"); each default is off, so the presets above are unchanged.
+    orea_drop: float = _f(
+        0.0,
+        "OREA (after OREO): in each RL SGD batch every real obstacle of every sampled state is "
+        "dropped from the online network's input with this probability, one independent mask "
+        "per sample per batch, the same obstacle in every state lag (targets keep the full "
+        "state); 0 = off",
+    )
+    icarl_penalty: str = _f(
+        "none",
+        "iCaRL invariance penalty on the RL TD loss: none, or rex (V-REx: the variance of the "
+        "mean squared TD error over the batch's obstacle-count groups 0-3, 4-6, 7+)",
+        ICARL_PENALTIES,
+    )
+    icarl_weight: float = _f(1.0, "weight of the iCaRL penalty once fully ramped in")
+    icarl_warmup_episodes: int = _f(
+        0, "RL episodes before the iCaRL penalty starts (weight 0 until then)"
+    )
+    icarl_ramp_episodes: int = _f(
+        0,
+        "RL episodes over which the iCaRL weight then rises linearly from 0 to --icarl-weight "
+        "(0 = the full weight at once)",
+    )
 
     def __post_init__(self) -> None:
         if self.backbone not in BACKBONES:
@@ -126,6 +154,12 @@ class TrainConfig:
             raise ValueError(
                 f"timeout_episodes: expected 'drop' or 'store', got {self.timeout_episodes!r}"
             )
+        if not (math.isfinite(self.orea_drop) and 0 <= self.orea_drop < 1):
+            raise ValueError(f"orea_drop: expected a value in [0, 1), got {self.orea_drop}")
+        if self.icarl_penalty not in ICARL_PENALTIES:
+            raise ValueError(f"icarl_penalty: expected 'none' or 'rex', got {self.icarl_penalty!r}")
+        if not (math.isfinite(self.icarl_weight) and self.icarl_weight >= 0):
+            raise ValueError(f"icarl_weight: expected a finite value >= 0, got {self.icarl_weight}")
         if self.optimizer not in OPTIMIZERS:
             raise ValueError(f"optimizer: expected 'sgd' or 'adam', got {self.optimizer!r}")
         if not (math.isfinite(self.progress_kappa) and self.progress_kappa >= 0):
@@ -159,6 +193,8 @@ class TrainConfig:
             "batches_per_episode",
             "val_cases",
             "final_val_cases",
+            "icarl_warmup_episodes",
+            "icarl_ramp_episodes",
         )
         for name in counts:
             if getattr(self, name) < 0:
@@ -179,6 +215,17 @@ class TrainConfig:
         span = self.epsilon_decay * self.rl_episodes
         frac = 1.0 if span <= 0 else min(1.0, episode / span)
         return self.epsilon_start + (self.epsilon_end - self.epsilon_start) * frac
+
+    def icarl_weight_at(self, episode: int) -> float:
+        """The iCaRL penalty weight for the SGD batches after RL episode ``episode`` (episodes
+        done): 0 before ``icarl_warmup_episodes``, then a linear ramp over
+        ``icarl_ramp_episodes`` to ``icarl_weight``; 0 throughout when the penalty is off."""
+        if self.icarl_penalty == "none" or episode < self.icarl_warmup_episodes:
+            return 0.0
+        if self.icarl_ramp_episodes == 0:
+            return self.icarl_weight
+        frac = min(1.0, (episode - self.icarl_warmup_episodes) / self.icarl_ramp_episodes)
+        return self.icarl_weight * frac
 
     def extended(self, rl_episodes: int) -> TrainConfig:
         """This config with more RL episodes and the same exploration schedule.

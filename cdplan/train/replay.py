@@ -29,6 +29,7 @@ import numpy as np
 import torch
 
 from .causal import CausalArrays
+from .features import joint_features
 
 _RAW = ("robot", "obstacles", "mask", "actions")
 _PREP = ("rpart", "x", "act")
@@ -60,6 +61,19 @@ def prepare_raw(value_net, raw: dict[str, torch.Tensor]) -> dict[str, torch.Tens
     }
 
 
+@torch.no_grad()
+def sort_orders(value_net, raw: dict[str, torch.Tensor]) -> torch.Tensor:
+    """[n, L, M] int64: for each state lag, the raw obstacle index of each row of the prepared
+    encoder input (``encoder.sort_order``), so a drop of raw obstacle i hits the same obstacle
+    in every lag (OREA, docs/training.md)."""
+    robot, obst, mask = raw["robot"], raw["obstacles"], raw["mask"]
+    out = []
+    for i in range(robot.shape[1]):
+        rows, _ = joint_features(robot[:, i], obst[:, i], mask[:, i])
+        out.append(value_net.encoder.sort_order(rows, mask[:, i]))
+    return torch.stack(out, dim=1)
+
+
 def prepared_value_input(prep: dict[str, torch.Tensor]):
     """Prepared batched tensors -> ``(prepared, rotated)`` for :meth:`ValueNetwork.evaluate`."""
     rpart, x, act = prep["rpart"], prep["x"], prep["act"]
@@ -79,6 +93,7 @@ class ReplayMemory:
         n_action_lags: int,
         max_obstacles: int,
         enc_dim: int = 14,
+        track_order: bool = False,
     ) -> None:
         if capacity < 1:
             raise ValueError(f"replay capacity: expected >= 1, got {capacity}")
@@ -103,6 +118,8 @@ class ReplayMemory:
         self.fixed = torch.zeros(c)
         self.fixed_value = torch.zeros(c)
         self.steps_left = torch.ones(c, dtype=torch.int64)
+        #: with ``track_order``: :func:`sort_orders` of each stored C_t (sampled as ``order``)
+        self.order = torch.zeros(c, n_l, m, dtype=torch.int64) if track_order else None
         self.size = 0
         self.pos = 0
 
@@ -138,6 +155,8 @@ class ReplayMemory:
             self.nxt[f][idx] = raw[f][1:]
         for f in _PREP:
             self.cur[f][idx] = prep[f]
+        if self.order is not None:
+            self.order[idx] = sort_orders(value_net, {f: v[:-1] for f, v in raw.items()})
         self.reward[idx] = torch.as_tensor(rewards, dtype=torch.float32)
         self.done[idx] = done
         self.steps_left[idx] = torch.arange(n, 0, -1)
@@ -169,7 +188,7 @@ class ReplayMemory:
     def sample(self, batch_size: int, generator: torch.Generator) -> dict[str, torch.Tensor]:
         """A uniform batch (with replacement): prepared ``rpart``/``x``/``act`` of C_t,
         ``reward``, ``done``, ``target_value``, ``fixed``/``fixed_value`` and the slots
-        ``index`` (for :meth:`n_step_targets`)."""
+        ``index`` (for :meth:`n_step_targets`); with ``track_order`` also ``order``."""
         if self.size == 0:
             raise ValueError("replay memory: cannot sample from an empty memory")
         idx = torch.randint(0, self.size, (batch_size,), generator=generator)
@@ -180,6 +199,8 @@ class ReplayMemory:
         out["fixed"] = self.fixed.index_select(0, idx)
         out["fixed_value"] = self.fixed_value.index_select(0, idx)
         out["index"] = idx
+        if self.order is not None:
+            out["order"] = self.order.index_select(0, idx)
         return out
 
     def n_step_targets(self, idx: torch.Tensor, n: int, discount: torch.Tensor) -> torch.Tensor:
@@ -216,6 +237,8 @@ class ReplayMemory:
         d["fixed_value"] = self.fixed_value[:n].clone()
         d["steps_left"] = self.steps_left[:n].clone()
         d["pos_size"] = torch.tensor([self.pos, self.size], dtype=torch.int64)
+        if self.order is not None:
+            d["order"] = self.order[:n].clone()
         return d
 
     def load_state_dict(self, d: dict[str, torch.Tensor]) -> None:
@@ -236,4 +259,8 @@ class ReplayMemory:
         self.fixed_value[:size] = d["fixed_value"]
         # checkpoints from before n-step targets lack it: one-step only (n_step = 1 ignores it)
         self.steps_left[:size] = d.get("steps_left", torch.ones(size, dtype=torch.int64))
+        if self.order is not None:
+            if "order" not in d:
+                raise ValueError("replay memory: checkpoint holds no obstacle orders (OREA)")
+            self.order[:size] = d["order"]
         self.pos, self.size = pos, size

@@ -37,6 +37,7 @@ import torch
 from cdplan.files import atomic_write, atomic_write_json
 from cdplan.runtime import DEFAULT_REWARD, RewardConstants, discount
 
+from .backbones import LSTMEncoder
 from .causal import CausalArrays
 from .checkpoint import (
     CHECKPOINT_NAME,
@@ -46,9 +47,9 @@ from .checkpoint import (
     model_payload,
     save_torch_atomic,
 )
-from .config import TrainConfig
+from .config import ICARL_GROUPS, TrainConfig
 from .decision import DecisionModule
-from .features import RPART_V_PREF
+from .features import ROW_FEATURE_DIM, RPART_V_PREF
 from .replay import ReplayMemory, prepare_raw, prepared_value_input, stack_raw
 from .rollout import EpisodeResult, make_envs, run_group
 
@@ -126,7 +127,11 @@ class _Run:
             n_state_lags=len(spec.state_lags),
             n_action_lags=len(spec.action_lags),
             max_obstacles=cfg.max_obstacles,
+            track_order=cfg.orea_drop > 0,
         )
+        #: prepared encoder inputs put padding rows first with is_pad = 1 (the LSTMs) or keep
+        #: the input order with the mask as column 14 (SARL): how OREA and iCaRL read them
+        self.pad_first = isinstance(self.value.encoder, LSTMEncoder)
         if cfg.optimizer == "adam":
             self.optimizer = torch.optim.Adam(self.value.parameters(), lr=cfg.rl_lr)
         else:
@@ -212,17 +217,45 @@ class _Run:
         save_torch_atomic(self.out / CHECKPOINT_NAME, self.state_dict())
 
     # -- optimisation ----------------------------------------------------------------------------
-    def sgd_step(self, prep: dict[str, torch.Tensor], target: torch.Tensor, optimizer) -> float:
+    def sgd_step(
+        self,
+        prep: dict[str, torch.Tensor],
+        target: torch.Tensor,
+        optimizer,
+        *,
+        rex: tuple[float, torch.Tensor] | None = None,
+    ) -> float:
         """One SGD step of V on prepared causal states (MSE to ``target``); the forward pass
-        under bf16 autocast with ``autocast_bf16`` (the loss in float32 either way)."""
+        under bf16 autocast with ``autocast_bf16`` (the loss in float32 either way).
+        ``rex``: ``(weight, obstacle counts [B])`` adds ``weight *`` :func:`rex_penalty`."""
         with sgd_autocast(self.cfg.autocast_bf16):
             pred = self.value.evaluate(*prepared_value_input(prep))
-        loss = torch.nn.functional.mse_loss(pred.float(), target)
+        if rex is None:
+            loss = torch.nn.functional.mse_loss(pred.float(), target)
+        else:
+            sq = (pred.float() - target) ** 2
+            loss = sq.mean() + rex[0] * rex_penalty(sq, rex[1])
         optimizer.zero_grad(set_to_none=False)
         loss.backward()
         optimizer.step()
         self.value.reapply_constraints()
         return float(loss.detach())
+
+    def table8(self, b: dict[str, torch.Tensor], episodes: int) -> tuple | None:
+        """Paper Table 8's baselines on a sampled RL batch ``b`` (after ``episodes`` RL
+        episodes): OREA replaces ``b["x"]`` by its obstacle-dropped copy (the online input
+        only; the targets are computed before); iCaRL returns :meth:`sgd_step`'s ``rex``
+        (None when its weight is 0, so the default loss is computed exactly as before)."""
+        cfg = self.cfg
+        rex = None
+        w = cfg.icarl_weight_at(episodes)
+        if w > 0:  # environments by the real obstacles of the first lag, before any drop
+            rex = (w, real_rows(b["x"][:, 0], pad_first=self.pad_first).sum(-1))
+        if cfg.orea_drop > 0:
+            n, m = b["order"].shape[0], b["order"].shape[-1]
+            drop = torch.rand(n, m, generator=self.gen) < cfg.orea_drop
+            b["x"] = orea_drop_rows(b["x"], b["order"], drop, pad_first=self.pad_first)
+        return rex
 
     def td_rewards(self, r: EpisodeResult) -> list[float]:
         """The rewards the value is trained on: the simulator's (the paper's) plus, with
@@ -378,7 +411,7 @@ class _Run:
                     else:
                         y = self.memory.n_step_targets(b["index"], cfg.n_step, g)
                     y = torch.where(b["fixed"] > 0.5, b["fixed_value"], y)
-                    losses.append(self.sgd_step(b, y, self.optimizer))
+                    losses.append(self.sgd_step(b, y, self.optimizer, rex=self.table8(b, e0)))
             self.episode = e0 + n
             if self.episode // cfg.target_update > e0 // cfg.target_update:
                 self.target.load_state_dict(self.value.state_dict())
@@ -422,6 +455,51 @@ class _Run:
                 if stop_after is not None and self.episode >= stop_after:
                     return False
         return True
+
+
+def real_rows(x: torch.Tensor, *, pad_first: bool) -> torch.Tensor:
+    """Bool [..., N]: the real (unmasked) obstacle rows of prepared encoder inputs [..., N, 14]
+    (column 14 is ``is_pad`` for the LSTMs, ``pad_first``, and the mask for SARL)."""
+    flag = x[..., ROW_FEATURE_DIM]
+    return flag < 0.5 if pad_first else flag > 0.5
+
+
+def orea_drop_rows(
+    x: torch.Tensor, order: torch.Tensor, drop: torch.Tensor, *, pad_first: bool
+) -> torch.Tensor:
+    """OREA: prepared inputs ``x`` [B, L, N, 14] with the obstacles ``drop`` [B, N] (bool, raw
+    obstacle index) removed from every state lag, as if they were never observed.
+
+    ``order`` [B, L, N]: the raw index of each prepared row (:func:`replay.sort_orders`).
+    A dropped real row becomes a padding row (features 0; ``is_pad`` 1 for the LSTMs, mask 0
+    for SARL); padding rows stay as they are. For the LSTMs the rows are then stably re-sorted
+    padding first, which keeps the exact-padding property (cdplan.train.backbones): the
+    encoding equals that of the sequence without the dropped obstacles.
+    """
+    hit = torch.gather(drop, 1, order.flatten(1)).view_as(order) & real_rows(x, pad_first=pad_first)
+    pad = torch.zeros(x.shape[-1], dtype=x.dtype)
+    if pad_first:
+        pad[ROW_FEATURE_DIM] = 1.0
+    out = torch.where(hit.unsqueeze(-1), pad, x)
+    if pad_first:
+        key = (~real_rows(out, pad_first=True)).to(torch.int8)
+        perm = torch.argsort(key, dim=-1, descending=True, stable=True)
+        out = torch.gather(out, 2, perm.unsqueeze(-1).expand_as(out))
+    return out
+
+
+def rex_penalty(
+    sq_err: torch.Tensor, counts: torch.Tensor, bounds: tuple[int, ...] = ICARL_GROUPS
+) -> torch.Tensor:
+    """V-REx's penalty: the (population) variance of the per-environment mean of ``sq_err``
+    [B] over the environments present in the batch; environment of a row = its obstacle
+    count ``counts`` [B] bucketed by ``bounds`` (upper bounds, inclusive: 0-3, 4-6, 7+).
+    0 when fewer than two environments are present."""
+    env = torch.bucketize(counts.to(torch.float32), torch.tensor(bounds, dtype=torch.float32))
+    means = [sq_err[env == e].mean() for e in range(len(bounds) + 1) if bool((env == e).any())]
+    if len(means) < 2:
+        return sq_err.sum() * 0.0
+    return torch.stack(means).var(unbiased=False)
 
 
 def reward_constants(cfg: TrainConfig) -> RewardConstants:

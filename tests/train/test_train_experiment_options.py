@@ -29,6 +29,11 @@ NEW_DEFAULTS = {
     "progress_kappa": 0.0,
     "autocast_bf16": False,
     "oracle_lookahead": False,
+    "orea_drop": 0.0,
+    "icarl_penalty": "none",
+    "icarl_weight": 1.0,
+    "icarl_warmup_episodes": 0,
+    "icarl_ramp_episodes": 0,
 }
 #: The presets as they were before the experiment options existed (dumped from ``preset(name)
 #: .to_dict()`` then).
