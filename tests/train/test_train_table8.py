@@ -11,6 +11,8 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
+from run_files import log_rows, value_weights  # noqa: E402
+
 from cdplan.train import DecisionModule, TrainConfig, preset, train  # noqa: E402
 from cdplan.train.causal import CausalArrays  # noqa: E402
 from cdplan.train.replay import ReplayMemory, prepare_raw, stack_raw  # noqa: E402
@@ -128,15 +130,25 @@ def test_invalid_options_are_refused(field, value, message):
         TrainConfig(**{field: value})
 
 
-def test_a_smoke_run_with_both(tmp_path):
+def test_a_run_with_both_resumes_exactly(tmp_path):
+    # the drops draw from the run's generator and the memory keeps the obstacle orders: a run
+    # stopped at a checkpoint and resumed equals an unbroken one
     cfg = preset(
         "smoke",
         rl_episodes=8,
+        parallel_envs=2,
+        checkpoint_every=4,
         orea_drop=0.3,
         icarl_penalty="rex",
-        icarl_warmup_episodes=4,
+        icarl_warmup_episodes=2,
+        icarl_ramp_episodes=4,
         val_cases=0,
         final_val_cases=2,
     )
-    summary = train(cfg, tmp_path)
-    assert summary["episodes"] == 8
+    unbroken = train(cfg, tmp_path / "unbroken")
+    assert train(cfg, tmp_path / "resumed", stop_after=4) == {"stopped_at": 4}
+    resumed = train(cfg, tmp_path / "resumed", resume=True)
+    assert log_rows(tmp_path / "resumed" / "log.csv") == log_rows(tmp_path / "unbroken" / "log.csv")
+    w1, w2 = value_weights(tmp_path / "unbroken"), value_weights(tmp_path / "resumed")
+    assert all(torch.equal(w1[k], w2[k]) for k in w1)
+    assert resumed["validation"] == unbroken["validation"]
