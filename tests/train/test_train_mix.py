@@ -72,15 +72,22 @@ def test_mix_config_round_trips_and_parses():
         parse_mix("circle-crossing:0.7:1-10,open:1")
 
 
-def test_cdplan_train_takes_a_mix(tmp_path, capsys):
-    from cdplan.cli import build_parser
-    from cdplan.cli._train import _options
-    from cdplan.train import PRESETS
+def test_cdplan_train_takes_a_mix(tmp_path, capsys, monkeypatch):
+    from cdplan.cli import main
+
+    class Handed(Exception):  # the config `cdplan train` hands to cdplan.train.train
+        pass
+
+    def fake_train(cfg, out, *, resume, progress):
+        raise Handed(cfg)
+
+    monkeypatch.setattr("cdplan.train.train", fake_train)
 
     def config(*extra: str) -> TrainConfig:
-        argv = ["train", "--out", str(tmp_path), "--preset", "smoke", "--scenario", "mix", *extra]
-        args = build_parser().parse_args(argv)
-        return _options().build(args, base=PRESETS[args.preset])
+        argv = ["train", "--out", str(tmp_path / "r"), "--preset", "smoke", "--scenario", "mix"]
+        with pytest.raises(Handed) as handed:
+            main([*argv, *extra])
+        return handed.value.args[0]
 
     got = config("--scenario-mix", "open:1:0-2,doorway:3:1-4").scenario_mix
     assert got == (("open", 1.0, 0, 2), ("doorway", 3.0, 1, 4))
@@ -238,7 +245,7 @@ def test_a_killed_mix_run_resumes_equal_to_an_unbroken_one(unbroken, tmp_path, m
 
 def test_the_export_records_the_mix_goal_range(unbroken, tmp_path):
     from cdplan.runtime import Planner
-    from exporters._pipeline import export_run, training_goal_range
+    from exporters import export_run, training_goal_range
 
     out, _ = unbroken
     export_run(out, tmp_path / "m.onnx", samples=8)
