@@ -126,13 +126,13 @@ def _error(spec_data, path: str, value, message: str) -> None:
         (
             "presets.fast.base",
             "fast",
-            "presets.fast.base: expected one of ['crowdnav', 'long', 'paper', 'smoke'], got 'fast'",
+            f"presets.fast.base: expected one of {sorted(PRESETS)}, got 'fast'",
         ),
         (
             "grid.preset",
             ["slow"],
-            "grid.preset: 'slow' is neither a built-in preset ['crowdnav', 'long', 'paper', "
-            "'smoke'] nor a [presets.NAME] table of the spec",
+            f"grid.preset: 'slow' is neither a built-in preset {sorted(PRESETS)} nor a "
+            "[presets.NAME] table of the spec",
         ),
         (
             "grid.state",
