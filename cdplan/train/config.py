@@ -85,19 +85,19 @@ def check_mix(mix: Any) -> tuple[MixEntry, ...]:
         raise ValueError(f"scenario_mix: expected a sequence of entries, got {mix!r}")
     out: list[MixEntry] = []
     for entry in mix:
-        ok = isinstance(entry, (tuple, list)) and len(entry) == 4
-        if ok:
-            name, weight, low, high = entry
-            ok = (
-                isinstance(name, str)
-                and isinstance(weight, (int, float))
-                and not isinstance(weight, bool)
-                and all(isinstance(x, int) and not isinstance(x, bool) for x in (low, high))
-            )
-        if not ok:
-            raise ValueError(
-                f"scenario_mix: expected entries (family, weight, low, high), got {entry!r}"
-            )
+        bad = ValueError(
+            f"scenario_mix: expected entries (family, weight, low, high), got {entry!r}"
+        )
+        if not (isinstance(entry, (tuple, list)) and len(entry) == 4):
+            raise bad
+        name, weight, low, high = entry
+        if not (
+            isinstance(name, str)
+            and isinstance(weight, (int, float))
+            and not isinstance(weight, bool)
+            and all(isinstance(x, int) and not isinstance(x, bool) for x in (low, high))
+        ):
+            raise bad
         if name not in SCENARIOS:
             raise ValueError(f"scenario_mix: expected families of {list(SCENARIOS)}, got {name!r}")
         if not (math.isfinite(weight) and weight > 0):

@@ -58,10 +58,10 @@ def make_envs(cfg: TrainConfig, n: int) -> list:
     if cfg.scenario == MIX:
         from .mix import mix_walls
 
-        layout = {"max_obstacles": cfg.max_obstacles, "max_walls": mix_walls(cfg.scenario_mix)}
+        max_walls: int | None = mix_walls(cfg.scenario_mix)
         scenario, obstacles = "circle-crossing", 0  # replayed cases only: never drawn here
     else:
-        layout = {"max_obstacles": cfg.max_obstacles}
+        max_walls = None  # the env's default: the scenario's own walls
         scenario, obstacles = cfg.scenario, (cfg.obstacles_low, cfg.obstacles_high)
     return [
         CrowdNavEnv(
@@ -70,7 +70,8 @@ def make_envs(cfg: TrainConfig, n: int) -> list:
             time_step=cfg.time_step,
             time_limit=cfg.time_limit,
             action_mode="velocity",
-            **layout,
+            max_obstacles=cfg.max_obstacles,
+            max_walls=max_walls,
         )
         for _ in range(n)
     ]
