@@ -97,7 +97,7 @@ def obstacle_rows(obs: Observation, *, wall_radius: float = WALL_RADIUS) -> np.n
     obstacles, then one row per wall (nearest point to the robot, zero velocity,
     ``wall_radius``). Without walls, ``obs.obstacles`` itself."""
     walls = obs.walls
-    if walls is None or not walls.shape[0]:
+    if not walls.shape[0]:
         return obs.obstacles
     rows = np.zeros((walls.shape[0], OBSTACLE_DIM), dtype=np.float64)
     rows[:, OBSTACLE_POS] = nearest_wall_points(obs.robot_pos, walls)

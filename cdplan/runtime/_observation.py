@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -186,7 +186,8 @@ class Observation:
     v_pref: float
     radius: float
     obstacles: np.ndarray
-    walls: np.ndarray | None = None
+    # None is accepted and validated to the empty (0, 4) array, like every other input
+    walls: np.ndarray = field(default_factory=lambda: _EMPTY["walls"])
 
     def __post_init__(self) -> None:
         # Validation lives here, not only in create(), so that no unvalidated observation can
@@ -230,7 +231,7 @@ class Observation:
 
     @property
     def n_walls(self) -> int:
-        return 0 if self.walls is None else int(self.walls.shape[0])
+        return int(self.walls.shape[0])
 
     def robot_vector(self) -> np.ndarray:
         """The robot part as (8,) float64 in :data:`ROBOT_COLUMNS` order."""
@@ -258,8 +259,9 @@ class Observation:
             "obstacle_mask": mask,
         }
         if max_walls is not None or self.n_walls:
-            walls = self.walls if self.walls is not None else np.zeros((0, WALL_DIM))
-            out["walls"], out["wall_mask"] = _padded(walls, max_walls, "max_walls", "wall count")
+            out["walls"], out["wall_mask"] = _padded(
+                self.walls, max_walls, "max_walls", "wall count"
+            )
         return out
 
 

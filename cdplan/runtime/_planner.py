@@ -25,7 +25,7 @@ import os
 from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -291,17 +291,15 @@ class Planner:
 
     def _prepare(self, o: Observation, field: str) -> tuple[Observation, bool]:
         """Range checks, arrival and the far-goal carrot: ``(what the graph sees, reached)``."""
-        _check_trained(
-            f"{field}v_pref", "v_pref", o.v_pref, self._v_pref_lim, self.spec.v_pref_interval, "m/s"
-        )
-        _check_trained(
-            f"{field}radius",
-            "a robot radius",
-            o.radius,
-            self._radius_lim,
-            self.spec.radius_interval,
-            "m",
-        )
+        # the common in-range case formats no message (this runs every tick)
+        lo, hi = self._v_pref_lim
+        if not lo <= o.v_pref <= hi:
+            _out_of_range(field + "v_pref", "v_pref", o.v_pref, self.spec.v_pref_interval, "m/s")
+        lo, hi = self._radius_lim
+        if not lo <= o.radius <= hi:
+            _out_of_range(
+                field + "radius", "a robot radius", o.radius, self.spec.radius_interval, "m"
+            )
         tol = o.radius if self.goal_tolerance is None else self.goal_tolerance
         if goal_reached(o.robot_pos, o.goal, tol):
             return o, True
@@ -379,20 +377,12 @@ class Planner:
         return cmds
 
 
-def _check_trained(
-    name: str,
-    what: str,
-    value: float,
-    limits: tuple[float, float],
-    interval: tuple[float, float],
-    unit: str,
-) -> None:
-    """``ValueError`` unless ``value`` is within ``limits`` (the trained ``interval`` with its
-    tolerance); the message names the trained interval."""
-    lo, hi = limits
-    if not lo <= value <= hi:
-        a, b = interval
-        raise ValueError(
-            f"{name}: this model was trained for {what} in [{a}, {b}] {unit}, got {value} "
-            "(docs/runtime.md, 'Outside the arena')"
-        )
+def _out_of_range(
+    name: str, what: str, value: float, interval: tuple[float, float], unit: str
+) -> NoReturn:
+    """Raise the ``ValueError`` of a value outside the trained ``interval`` (named in it)."""
+    a, b = interval
+    raise ValueError(
+        f"{name}: this model was trained for {what} in [{a}, {b}] {unit}, got {value} "
+        "(docs/runtime.md, 'Outside the arena')"
+    )
