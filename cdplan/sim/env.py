@@ -371,9 +371,9 @@ class CrowdNavEnv(gym.Env):
         planned = crowd.plan(self.robot_pos, self.robot_vel)
         # 2. swept collision check (pillars are rows at rest; walls against the robot's segment).
         obst_vel = planned if self.collision_check == "moving" else crowd.velocities
-        d_min = self._closest(obst_vel, v, self.robot_pos + v * dt, dt)
-        collision = d_min < 0.0
         end = self.robot_pos + v * dt
+        d_min = self._closest(obst_vel, v, end, dt)
+        collision = d_min < 0.0
         # the one arrival rule of the planner, the bridge and the viewer (cdplan.runtime)
         reaching_goal = goal_reached(end, self.goal, self._case_radius)
         # 3. outcome and reward, CrowdNav's order.
@@ -452,7 +452,8 @@ class CrowdNavEnv(gym.Env):
         obstacles = np.concatenate([crowd.positions, crowd.velocities, crowd.radii[:, None]], 1)
         if self._pillar_rows.shape[0]:
             obstacles = np.concatenate([obstacles, self._pillar_rows])
-        # The env's state is valid by construction: skip Observation.create's checks (per step).
+        # Observation(...) validates and copies like Observation.create (no unvalidated one can
+        # exist): a few microseconds per step, small beside the crowd's ORCA planning.
         return Observation(
             robot_pos=self.robot_pos,
             robot_vel=self.robot_vel,
