@@ -37,9 +37,10 @@ def intermediate_goal(
     ``goal`` itself when it is at most ``range_m`` (R) away; otherwise the point
     ``max(carrot_m, 2 R - d)`` (<= R) from ``robot_pos`` toward ``goal``, in float64.
     """
-    delta = np.asarray(goal, dtype=np.float64) - np.asarray(robot_pos, dtype=np.float64)
+    pos = np.asarray(robot_pos, dtype=np.float64)
+    delta = np.asarray(goal, dtype=np.float64) - pos
     d = math.hypot(float(delta[0]), float(delta[1]))
     if d <= range_m:
         return goal
     ahead = max(carrot_m, 2.0 * range_m - d)
-    return np.asarray(robot_pos, dtype=np.float64) + delta * (ahead / d)
+    return pos + delta * (ahead / d)
