@@ -195,6 +195,11 @@ class TrainConfig:
         "the imitation warm start always uses SGD",
         OPTIMIZERS,
     )
+    rl_lr_final: float = _f(
+        1.0,
+        "RL learning rate at the last RL episode as a fraction of --rl-lr, annealed linearly "
+        "from --rl-lr over the RL episodes (set per group of episodes); 1 = constant (the paper)",
+    )
     progress_kappa: float = _f(
         0.0,
         "progress term (per m, not in the paper): potential-based shaping "
@@ -274,6 +279,8 @@ class TrainConfig:
             raise ValueError(f"icarl_weight: expected a finite value >= 0, got {self.icarl_weight}")
         if self.optimizer not in OPTIMIZERS:
             raise ValueError(f"optimizer: expected 'sgd' or 'adam', got {self.optimizer!r}")
+        if not (math.isfinite(self.rl_lr_final) and 0 <= self.rl_lr_final <= 1):
+            raise ValueError(f"rl_lr_final: expected a value in [0, 1], got {self.rl_lr_final}")
         if not (math.isfinite(self.progress_kappa) and self.progress_kappa >= 0):
             raise ValueError(
                 f"progress_kappa: expected a finite value >= 0, got {self.progress_kappa}"
@@ -334,6 +341,15 @@ class TrainConfig:
         span = self.epsilon_decay * self.rl_episodes
         frac = 1.0 if span <= 0 else min(1.0, episode / span)
         return self.epsilon_start + (self.epsilon_end - self.epsilon_start) * frac
+
+    def rl_lr_at(self, episode: int) -> float:
+        """The RL learning rate of the SGD batches after RL episode ``episode`` (0-based, the
+        group's first): ``rl_lr`` annealed linearly to ``rl_lr_final * rl_lr`` at the last
+        episode; exactly ``rl_lr`` throughout when ``rl_lr_final`` is 1."""
+        if self.rl_lr_final == 1.0:
+            return self.rl_lr
+        frac = min(1.0, episode / max(1, self.rl_episodes - 1))
+        return self.rl_lr * (1.0 - (1.0 - self.rl_lr_final) * frac)
 
     def icarl_weight_at(self, episode: int) -> float:
         """The iCaRL penalty weight for the SGD batches after RL episode ``episode`` (episodes

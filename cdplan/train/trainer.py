@@ -385,6 +385,9 @@ class _Run:
                         self.target.eval()
                         self.memory.refresh_targets(self.target, idx)
             losses = []
+            if cfg.rl_lr_final != 1.0:  # the paper's constant rate is never re-set
+                for group in self.optimizer.param_groups:
+                    group["lr"] = cfg.rl_lr_at(e0)
             if len(self.memory) > 0:
                 for _ in range(n * cfg.batches_per_episode):
                     b = self.memory.sample(cfg.batch_size, self.gen)

@@ -26,6 +26,7 @@ from cdplan.train.trainer import _Run  # noqa: E402
 NEW_DEFAULTS = {
     "n_step": 1,
     "optimizer": "sgd",
+    "rl_lr_final": 1.0,
     "progress_kappa": 0.0,
     "autocast_bf16": False,
     "oracle_lookahead": False,
@@ -220,6 +221,17 @@ def test_optimizer_choice(tmp_path):
     assert type(adam) is torch.optim.Adam and adam.defaults["lr"] == 0.001
 
 
+def test_rl_learning_rate_anneals_linearly_to_its_final_fraction(tmp_path):
+    cfg = preset("smoke", optimizer="adam", rl_lr_final=0.1)
+    assert [cfg.rl_lr_at(e) for e in (0, 15)] == [0.001, pytest.approx(0.0001)]
+    assert cfg.rl_lr_at(5) == pytest.approx(0.001 * (1 - 0.9 * 5 / 15))
+    assert preset("smoke").rl_lr_at(15) == 0.001  # constant: the paper
+    train(cfg, tmp_path)
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=False)
+    # the last group (episodes 12..15 of 16, 4 parallel envs) ran at the rate of episode 12
+    assert state["optimizer"]["param_groups"][0]["lr"] == pytest.approx(cfg.rl_lr_at(12))
+
+
 def test_bf16_autocast_runs_the_forward_in_bf16_close_to_fp32(tmp_path):
     from cdplan.train.replay import prepare_raw, prepared_value_input
     from cdplan.train.trainer import sgd_autocast
@@ -282,6 +294,7 @@ def test_oracle_velocities_change_only_the_propagation():
         ({"optimizer": "rmsprop"}, "optimizer: expected 'sgd' or 'adam', got 'rmsprop'"),
         ({"progress_kappa": -0.1}, "progress_kappa: expected a finite value >= 0, got -0.1"),
         ({"n_step": 0}, "n_step: expected > 0, got 0"),
+        ({"rl_lr_final": 1.5}, "rl_lr_final: expected a value in [0, 1], got 1.5"),
     ],
 )
 def test_bad_option_values(change, message):
@@ -296,6 +309,7 @@ def test_bad_option_values(change, message):
         ["--n-step", "5", "--timeout-episodes", "store"],
         ["--target-update", "4"],
         ["--optimizer", "adam"],
+        ["--optimizer", "adam", "--rl-lr-final", "0.1"],
         ["--progress-kappa", "0.1"],
         ["--batches-per-episode", "1", "--batch-size", "128"],
         ["--autocast-bf16"],
