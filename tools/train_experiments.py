@@ -154,8 +154,32 @@ def _markdown(table: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot(curves: list[dict[str, Any]], presets: list[str], states: list[str]) -> bytes:
-    """The success-vs-wall-time figure as PNG bytes."""
+def read_curves(path: Path) -> list[dict[str, Any]]:
+    """Curve rows (:data:`CURVE_COLUMNS`) from a CSV such as ``curves.csv``."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if rows and set(CURVE_COLUMNS) - set(rows[0]):
+        raise ValueError(f"{path}: expected columns {list(CURVE_COLUMNS)}, got {list(rows[0])}")
+    return [
+        {
+            **r,
+            "seed": int(r["seed"]),
+            "episode": int(r["episode"]),
+            "wall_time": float(r["wall_time"]),
+            **{k: _rate(r[k]) for k in ("success", "collision", "timeout")},
+        }
+        for r in rows
+    ]
+
+
+def plot(
+    curves: list[dict[str, Any]],
+    presets: list[str],
+    states: list[str],
+    reference: list[dict[str, Any]] | None = None,
+) -> bytes:
+    """The success-vs-wall-time figure as PNG bytes; ``reference`` rows (other presets, e.g.
+    from earlier sessions) are drawn dashed, after the spec's presets."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -163,15 +187,20 @@ def plot(curves: list[dict[str, Any]], presets: list[str], states: list[str]) ->
 
     fig, axes = plt.subplots(1, len(states), figsize=(6 * len(states), 4.5), squeeze=False)
     colours = plt.get_cmap("tab20")
+    reference = reference or []
+    ref_presets = [p for p in dict.fromkeys(r["preset"] for r in reference) if p not in presets]
+    everything = [*curves, *reference]
     for ax, state in zip(axes[0], states, strict=True):
-        for k, preset in enumerate(presets):
+        for k, preset in enumerate([*presets, *ref_presets]):
+            style = "--o" if preset in ref_presets else "-o"
             runs = defaultdict(list)
-            for r in curves:
+            for r in everything:
                 if r["state"] == state and r["preset"] == preset and r["success"] is not None:
                     runs[r["seed"]].append((r["wall_time"] / 60, r["success"]))
             for j, (_, pts) in enumerate(sorted(runs.items())):
                 xs, ys = zip(*sorted(pts), strict=True)
-                ax.plot(xs, ys, "-o", ms=3, color=colours(k), label=preset if j == 0 else None)
+                label = preset if j == 0 else None
+                ax.plot(xs, ys, style, ms=3, color=colours(k % 20), label=label)
         ax.set(title=state, xlabel="wall time (min)", ylabel="validation success", ylim=(0, 1))
         ax.grid(alpha=0.3)
     axes[0][-1].legend(fontsize=7, loc="lower right")
@@ -198,6 +227,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--eval-cases", type=int, help="test cases per obstacle set")
     ap.add_argument(
         "--results", type=Path, default=ROOT / "results" / "train_experiments", help="tables"
+    )
+    ap.add_argument(
+        "--reference-curves",
+        type=Path,
+        help="a curves CSV (same columns as curves.csv) of other presets to draw dashed beside",
     )
     ap.add_argument("--dry-run", action="store_true", help="list the cells and their status")
     ap.add_argument("--collect-only", action="store_true", help="tables from finished cells")
@@ -227,7 +261,9 @@ def main(argv: list[str] | None = None) -> int:
         atomic_write(res / "summary.csv", _csv_text(table, list(table[0])))
     atomic_write(res / "summary.md", _markdown(table))
     presets = list(spec.grid["preset"])
-    atomic_write(res / "curves.png", plot(curves, presets, list(spec.grid["state"])))
+    reference = read_curves(args.reference_curves) if args.reference_curves else []
+    figure = plot(curves, presets, list(spec.grid["state"]), reference)
+    atomic_write(res / "curves.png", figure)
     print(_markdown(table))
     print(f"wrote {res}/curves.csv, summary.md, summary.csv, curves.png")
     return 0 if ok else 1

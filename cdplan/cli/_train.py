@@ -14,12 +14,28 @@ from typing import Any
 from ._checks import check_output_dir
 from ._dataclass_args import DataclassOptions, arg_type
 
+#: The preset of a ``cdplan train`` without ``--preset``.
+DEFAULT_PRESET = "fast"
+
 
 def _options() -> DataclassOptions[Any]:
-    from cdplan.train.config import TrainConfig, parse_mix
+    import dataclasses
 
+    from cdplan.cli._dataclass_args import format_value
+    from cdplan.train.config import PRESETS, TrainConfig, parse_mix
+
+    # the help shows the default preset's values, and the paper's beside those it changes
+    paper = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
+    shown = {
+        name: f"{format_value(value)}; paper: {format_value(paper[name])}"
+        for name, value in PRESETS[DEFAULT_PRESET].items()
+    }
     # arg_type: argparse would drop parse_mix's message otherwise
-    return DataclassOptions(TrainConfig, options={"scenario_mix": {"type": arg_type(parse_mix)}})
+    return DataclassOptions(
+        TrainConfig,
+        options={"scenario_mix": {"type": arg_type(parse_mix)}},
+        default_text=shown,
+    )
 
 
 HELP = "train a decision module (ORCA imitation, then RL)"
@@ -35,11 +51,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     p.add_argument(
         "--preset",
-        default="paper",
+        default=DEFAULT_PRESET,
         choices=list(PRESETS),
-        help="paper: N_e 2000 (section 6.1); long: paper continued to 4000 episodes; "
-        "crowdnav: 10000 episodes; smoke: seconds; mix: long on the scenario mix; mix-smoke: "
-        "smoke on a small mix (default: paper)",
+        help="fast: minutes, 3000 episodes with Adam, 12 SGD batches per episode, stored "
+        "timeouts and an annealed learning rate (docs/training.md); paper: N_e 2000 (section "
+        "6.1, Algorithm 1); long: paper continued to 4000 episodes; crowdnav: 10000 episodes; "
+        "smoke: seconds; mix: long on the scenario mix; mix-smoke: smoke on a small mix "
+        f"(default: {DEFAULT_PRESET})",
     )
     p.add_argument("--out", required=True, help="run directory (created; e.g. runs/NAME)")
     p.add_argument(
@@ -58,7 +76,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     _options().add_to(
         p.add_argument_group(
             "config (an option not given takes the --preset's value; the defaults shown are "
-            "the paper preset's)"
+            f"the {DEFAULT_PRESET} preset's, with the paper's where they differ)"
         )
     )
 

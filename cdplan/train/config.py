@@ -4,7 +4,9 @@ Every field's ``metadata["help"]`` is its documentation (units included) and
 ``metadata["choices"]`` its allowed values where it has a fixed set; ``cdplan train`` generates
 its options from them (:mod:`cdplan.cli._dataclass_args`). Torch-free (standard library and
 :mod:`cdplan.runtime` only), so ``cdplan train --help`` and argument errors never import torch.
-Presets: ``paper`` (N_e = 2000, section 6.1 values), ``long`` (``paper`` continued to 4000
+Presets: ``fast`` (the default, minutes: 3000 episodes with Adam, 12 SGD batches per episode,
+stored timeouts and an annealed learning rate), ``paper`` (N_e = 2000, section 6.1
+values), ``long`` (``paper`` continued to 4000
 episodes, same exploration schedule), ``crowdnav`` (CrowdNav's 10000-episode schedule and
 3000-episode imitation), ``smoke`` (seconds, for tests and CI); ``mix`` (``long``'s schedule
 on the scenario mix :data:`DEFAULT_MIX`) and ``mix-smoke`` (``smoke`` on :data:`SMOKE_MIX`).
@@ -165,7 +167,7 @@ class TrainConfig:
         TIMEOUT_EPISODES,
     )
     rl_episodes: int = _f(2000, "RL episodes N_e")
-    rl_lr: float = _f(0.001, "RL learning rate (SGD)")
+    rl_lr: float = _f(0.001, "RL learning rate (SGD or Adam; its start with --rl-lr-final)")
     momentum: float = _f(0.9, "SGD momentum (imitation and RL)")
     batch_size: int = _f(100, "transitions per SGD batch")
     batches_per_episode: int = _f(100, "SGD batches after each episode (run per group of episodes)")
@@ -402,6 +404,20 @@ class TrainConfig:
 
 
 PRESETS: dict[str, dict[str, Any]] = {
+    # Minutes, the default of `cdplan train` (docs/training.md, "The fast preset"): Adam, 12
+    # SGD batches per episode instead of 100 (so 3000 episodes cost less than 2000 of paper's),
+    # epsilon over the same first 800 episodes, timed-out episodes stored and the learning rate
+    # annealed to a tenth. Every deviation from Algorithm 1 is in docs/design-decisions.md,
+    # "The fast preset".
+    "fast": {
+        "optimizer": "adam",
+        "rl_episodes": 3000,
+        "epsilon_decay": 800 / 3000,
+        "batches_per_episode": 12,
+        "timeout_episodes": "store",
+        "rl_lr_final": 0.1,
+        "checkpoint_every": 500,
+    },
     # Paper section 6.1: N_e = 2000, target update 50, gamma 0.9, lr 0.001, batch 100 x 100.
     # The imitation set is smaller than CrowdNav's 3000 x 50 (see docs/training.md).
     "paper": {},

@@ -45,6 +45,26 @@ def test_unset_options_take_the_preset_value_and_given_ones_override(tmp_path, m
     assert handed.value.args == (TrainConfig(**{**PRESETS["smoke"], "rl_episodes": 5}),)
 
 
+def test_without_preset_cdplan_train_runs_the_fast_preset(tmp_path, monkeypatch, capsys):
+    class Handed(Exception):
+        pass
+
+    def fake_train(cfg, out, *, resume, progress):
+        raise Handed(cfg)
+
+    monkeypatch.setattr("cdplan.train.train", fake_train)
+    with pytest.raises(Handed) as handed:
+        main(["train", "--out", str(tmp_path / "r"), "--seed", "2"])
+    assert handed.value.args == (TrainConfig(**{**PRESETS["fast"], "seed": 2}),)
+    # the help shows the fast preset's values and the paper's beside each one it changes
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: fast)" in text
+    assert "(default: adam; paper: sgd)" in text
+    assert "(default: store; paper: drop)" in text
+
+
 def test_help_explains_the_options(capsys):
     with pytest.raises(SystemExit):
         build_parser().parse_args(["train", "--help"])

@@ -53,6 +53,14 @@ def test_presets_are_unchanged(name):
     assert preset(name).to_dict() == {**OLD_PRESETS[name], **NEW_DEFAULTS}
 
 
+def test_fast_preset_is_paper_plus_its_documented_changes():
+    from cdplan.train import PRESETS
+
+    paper, fast = preset("paper").to_dict(), preset("fast").to_dict()
+    assert {k: v for k, v in fast.items() if v != paper[k]} == PRESETS["fast"]
+    assert fast["epsilon_decay"] * fast["rl_episodes"] == pytest.approx(800)  # paper's 800
+
+
 def _weights_hash(run) -> str:
     state = torch.load(run / "model.pt", weights_only=True)["value_state"]
     h = hashlib.sha256()
