@@ -5,11 +5,11 @@ Every field's ``metadata["help"]`` is its documentation (units included) and
 its options from them (:mod:`cdplan.cli._dataclass_args`). Torch-free (standard library and
 :mod:`cdplan.runtime` only), so ``cdplan train --help`` and argument errors never import torch.
 Presets: ``fast`` (the default, minutes: 3000 episodes with Adam, 12 SGD batches per episode,
-stored timeouts and an annealed learning rate), ``paper`` (N_e = 2000, section 6.1
-values), ``long`` (``paper`` continued to 4000
-episodes, same exploration schedule), ``crowdnav`` (CrowdNav's 10000-episode schedule and
-3000-episode imitation), ``smoke`` (seconds, for tests and CI); ``mix`` (``long``'s schedule
-on the scenario mix :data:`DEFAULT_MIX`) and ``mix-smoke`` (``smoke`` on :data:`SMOKE_MIX`).
+stored timeouts and an annealed learning rate), ``paper`` (N_e = 2000, section 6.1 values),
+``long`` (``paper`` continued to 4000 episodes, same exploration schedule), ``crowdnav``
+(CrowdNav's 10000-episode schedule and 3000-episode imitation), ``smoke`` (seconds, for tests
+and CI); ``mix`` (``fast``'s settings with 4000 episodes on the scenario mix
+:data:`DEFAULT_MIX`) and ``mix-smoke`` (``smoke`` on :data:`SMOKE_MIX`).
 """
 
 from __future__ import annotations
@@ -452,8 +452,15 @@ PRESETS: dict[str, dict[str, Any]] = {
         "time_limit": 12.0,
     },
 }
-# The scenario mix on ``long``'s schedule (to be rebased onto the fast preset once it exists).
-PRESETS["mix"] = {**PRESETS["long"], "scenario": MIX, "scenario_mix": DEFAULT_MIX}
+# The scenario mix on the fast preset's settings, with 4000 episodes (epsilon still over the
+# first 800): the arena families get 55 % of them, so the arena keeps ~2200 episodes.
+PRESETS["mix"] = {
+    **PRESETS["fast"],
+    "rl_episodes": 4000,
+    "epsilon_decay": 800 / 4000,
+    "scenario": MIX,
+    "scenario_mix": DEFAULT_MIX,
+}
 # Seconds, as smoke: the mix pipeline end to end (every family, small counts).
 PRESETS["mix-smoke"] = {**PRESETS["smoke"], "scenario": MIX, "scenario_mix": SMOKE_MIX}
 

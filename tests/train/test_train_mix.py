@@ -41,8 +41,8 @@ CFG = preset(
 def test_mix_presets_and_their_distribution():
     cfg = preset("mix")
     assert cfg.scenario == "mix" and cfg.scenario_mix == DEFAULT_MIX
-    # long's schedule (the fast preset's, once it lands)
-    assert (cfg.rl_episodes, cfg.epsilon_decay) == (4000, 0.2)
+    # the fast preset's settings, 4000 episodes, epsilon over the first 800
+    assert cfg == preset("fast", rl_episodes=4000, epsilon_decay=0.2, scenario="mix")
     assert math.isclose(sum(w for _n, w, _lo, _hi in DEFAULT_MIX), 1.0)
     assert {n for n, *_ in DEFAULT_MIX} == {
         "circle-crossing",
