@@ -3,6 +3,7 @@ and the SGD cost of one RL episode for the batch layouts and bf16 autocast of th
 
     python tools/bench_train.py [--repeats 60]
     python tools/bench_train.py --episode-sgd [--repeats 15]   # only the per-episode SGD cost
+    python tools/bench_train.py --refresh [--repeats 5]        # only the target refresh
 
 Prints medians (ms) and ratios from one run; numbers from a shared machine are noisy, so
 compare ratios printed by the same run. One torch thread, as the trainer uses.
@@ -38,11 +39,19 @@ def main() -> int:
     ap.add_argument(
         "--episode-sgd", action="store_true", help="only the per-episode SGD cost table"
     )
+    ap.add_argument(
+        "--refresh",
+        action="store_true",
+        help="only a target update's refresh of a full memory: raw next states vs the next "
+        "slots' prepared states",
+    )
     args = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)
     if args.episode_sgd:
         return episode_sgd(args.repeats)
+    if args.refresh:
+        return refresh(args.repeats)
     b, m = 100, 10
     for state in ("noncausal", "causal"):
         module = DecisionModule(backbone="lstm-rl", state=state)
@@ -166,6 +175,45 @@ def episode_sgd(repeats: int) -> int:
         print(
             f"{state:9s} bf16 vs fp32 value on 400 states: max |err| {err.max():.2e}, "
             f"median {err.median():.2e} (values: median |V| {fp32.abs().median():.3f})"
+        )
+    return 0
+
+
+def refresh(repeats: int, transitions: int = 20_000, length: int = 40) -> int:
+    """A target update's refresh of ``transitions`` stored transitions (episodes of
+    ``length``, 10 obstacle rows): every raw next state prepared and evaluated (before) against
+    the next slot's prepared state evaluated, the last transition of each episode raw (now)."""
+    import numpy as np
+    import torch
+
+    from cdplan.train import DecisionModule
+    from cdplan.train.causal import CausalArrays
+    from cdplan.train.replay import ReplayMemory
+
+    rng = np.random.default_rng(0)
+    for state in ("noncausal", "causal"):
+        value = DecisionModule(backbone="lstm-rl", state=state).value
+        n_l, n_a = len(value.spec.state_lags), len(value.spec.action_lags)
+        mem = ReplayMemory(
+            capacity=transitions, n_state_lags=n_l, n_action_lags=n_a, max_obstacles=10
+        )
+        while len(mem) < transitions:
+            states = []
+            for _ in range(length + 1):
+                robot = rng.uniform(-4, 4, (n_l, 8)).astype(np.float32)
+                robot[:, 6], robot[:, 7] = 1.0, 0.3
+                obstacles = rng.uniform(-4, 4, (n_l, 10, 5)).astype(np.float32)
+                obstacles[..., 4] = 0.3
+                mask = (rng.uniform(size=(n_l, 10)) < 0.6).astype(np.float32)
+                acts = rng.uniform(-1, 1, (n_a, 2)).astype(np.float32)
+                states.append(CausalArrays(robot, obstacles, mask, acts))
+            mem.push_episode(states, [0.0] * length, False, value)
+        every = torch.arange(len(mem))
+        before = _median_ms(lambda m=mem, v=value, e=every: m.refresh_targets(v, e), repeats)
+        now = _median_ms(lambda m=mem, v=value: m.refresh_targets(v), repeats)
+        print(
+            f"{state:9s} target refresh of {len(mem)} transitions: raw {before:7.1f} ms, "
+            f"prepared {now:7.1f} ms (x{before / now:.2f})"
         )
     return 0
 

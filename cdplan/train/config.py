@@ -4,7 +4,7 @@ Every field's ``metadata["help"]`` is its documentation (units included) and
 ``metadata["choices"]`` its allowed values where it has a fixed set; ``cdplan train`` generates
 its options from them (:mod:`cdplan.cli._dataclass_args`). Torch-free (standard library and
 :mod:`cdplan.runtime` only), so ``cdplan train --help`` and argument errors never import torch.
-Presets: ``fast`` (the default, minutes: 3000 episodes with Adam, 12 SGD batches per episode,
+Presets: ``fast`` (the default, minutes: 2500 episodes with Adam, 12 SGD batches per episode,
 stored timeouts and an annealed learning rate), ``paper`` (N_e = 2000, section 6.1 values),
 ``long`` (``paper`` continued to 4000 episodes, same exploration schedule), ``crowdnav``
 (CrowdNav's 10000-episode schedule and 3000-episode imitation), ``smoke`` (seconds, for tests
@@ -405,14 +405,14 @@ class TrainConfig:
 
 PRESETS: dict[str, dict[str, Any]] = {
     # Minutes, the default of `cdplan train` (docs/training.md, "The fast preset"): Adam, 12
-    # SGD batches per episode instead of 100 (so 3000 episodes cost less than 2000 of paper's),
+    # SGD batches per episode instead of 100 (2500 episodes for a third of 2000 of paper's),
     # epsilon over the same first 800 episodes, timed-out episodes stored and the learning rate
     # annealed to a tenth. Every deviation from Algorithm 1 is in docs/design-decisions.md,
     # "The fast preset".
     "fast": {
         "optimizer": "adam",
-        "rl_episodes": 3000,
-        "epsilon_decay": 800 / 3000,
+        "rl_episodes": 2500,
+        "epsilon_decay": 800 / 2500,
         "batches_per_episode": 12,
         "timeout_episodes": "store",
         "rl_lr_final": 0.1,

@@ -176,14 +176,49 @@ class ReplayMemory:
     ) -> None:
         """Recompute :attr:`target_value` at ``idx`` (default: all stored) with ``value_fn``.
 
-        ``value_fn(states, actions) -> [b]`` is the target network.
+        ``value_fn(states, actions) -> [b]`` is the target network. Refreshing all of them (a
+        target update) reads C_{t+1} of a transition that is not its episode's last from the
+        next slot's prepared C_t, which holds the same state already prepared, so only the
+        encoder and the MLP run (:meth:`refresh_all_targets`).
         """
         if idx is None:
-            idx = torch.arange(self.size)
+            self.refresh_all_targets(value_fn, chunk)
+            return
+        self._refresh_raw(value_fn, idx, chunk)
+
+    def _refresh_raw(self, value_fn: Callable, idx: torch.Tensor, chunk: int) -> None:
         for s in range(0, idx.numel(), chunk):
             part = idx[s : s + chunk]
             raw = {f: self.nxt[f][part] for f in _RAW}
             self.target_value[part] = value_fn(*raw_value_input(raw))
+
+    @torch.no_grad()
+    def refresh_all_targets(self, value_net, chunk: int = 1024) -> None:
+        """:meth:`refresh_targets` of every stored transition, ``value_net`` a
+        :class:`~cdplan.train.value.ValueNetwork` (it needs ``evaluate``).
+
+        An episode is stored in consecutive slots (mod ``capacity``) and the ring overwrites a
+        slot only after every earlier one, so for a transition with ``steps_left > 1`` slot
+        t + 1 holds C_{t+1} as its own prepared C_t (prepared from the same raw state, and
+        preparation is weight-free and per row). Those targets are V(prepared C_t of slot t + 1);
+        each episode's last transition (a terminal or a stored timeout) still goes through the
+        raw path. The values are the raw path's up to float32 rounding from the encoder's
+        batching (max 4e-9 in tests/train/test_train_replay.py; the smoke run's weights are
+        bit-for-bit unchanged, tests/train/test_train_experiment_options.py).
+        """
+        n = self.size
+        if n == 0:
+            return
+        inner = self.steps_left[:n] > 1
+        v_cur = torch.empty(n)
+        for s in range(0, n, chunk):
+            part = slice(s, min(n, s + chunk))
+            prep = {f: self.cur[f][part] for f in _PREP}
+            v_cur[part] = value_net.evaluate(*prepared_value_input(prep))
+        slots = torch.arange(n)
+        successor = (slots[inner] + 1) % self.capacity
+        self.target_value[slots[inner]] = v_cur[successor]
+        self._refresh_raw(value_net, slots[~inner], chunk)
 
     def sample(self, batch_size: int, generator: torch.Generator) -> dict[str, torch.Tensor]:
         """A uniform batch (with replacement): prepared ``rpart``/``x``/``act`` of C_t,

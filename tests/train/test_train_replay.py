@@ -141,3 +141,38 @@ def test_state_dict_round_trip_after_wrapping(value_net):
         ValueError, match=re.escape("replay memory: checkpoint holds 5 > capacity 4")
     ):
         memory(4).load_state_dict(mem.state_dict())
+
+
+def random_episode(rng: np.random.Generator, n: int) -> list[CausalArrays]:
+    """Random causal states (n + 1 of them), each with 0..M real obstacles."""
+    lags, acts = len(SPEC.state_lags), len(SPEC.action_lags)
+    out = []
+    for _ in range(n + 1):
+        robot = rng.uniform(-4, 4, (lags, 8)).astype(np.float32)
+        robot[:, 6] = 1.0  # v_pref
+        robot[:, 7] = 0.3  # radius
+        obstacles = rng.uniform(-4, 4, (lags, M, 5)).astype(np.float32)
+        obstacles[..., 4] = 0.3
+        mask = (rng.uniform(size=(lags, M)) < 0.7).astype(np.float32)
+        actions = rng.uniform(-1, 1, (acts, 2)).astype(np.float32)
+        out.append(CausalArrays(robot, obstacles, mask, actions))
+    return out
+
+
+@pytest.mark.parametrize("backbone", ["lstm-rl", "sarl", "crit-lstm"])
+def test_full_target_refresh_equals_the_raw_path_after_wrapping(backbone):
+    # a target update reads C_{t+1} from slot t + 1's prepared C_t; each episode's last
+    # transition from the raw next state: the same values as preparing every raw next state
+    net = ValueNetwork(backbone=backbone, spec=SPEC)
+    rng = np.random.default_rng(3)
+    mem = memory(37)
+    for n, terminal in [(9, True), (12, False), (7, True), (11, True), (8, False), (5, True)]:
+        episode = random_episode(rng, n)
+        mem.push_episode(episode, rng.uniform(-1, 1, n).tolist(), terminal, net)
+    assert mem.pos != 0 and len(mem) == 37  # wrapped, an episode split over the ring's end
+    mem.refresh_targets(net)  # all: the fast path
+    fast = mem.target_value.clone()
+    mem.target_value.zero_()
+    mem.refresh_targets(net, torch.arange(len(mem)))  # explicit slots: the raw path
+    # equal up to float32 batching in the encoder (different batch compositions)
+    torch.testing.assert_close(fast, mem.target_value, rtol=0, atol=1e-7)
