@@ -5,8 +5,8 @@ End to end in well under a minute on a laptop core::
     python examples/02_train_and_export.py [OUT_DIR]
 
 1. ``cdplan.train.train`` runs a small variant of the ``smoke`` preset (100 ORCA
-   demonstrations, 16 RL episodes, 1-3 obstacles; use ``preset("paper")`` or
-   ``cdplan train --preset paper`` for a real planner);
+   demonstrations, 16 RL episodes, 1-3 obstacles; use ``preset("fast")`` or plain
+   ``cdplan train`` for a real planner, under 10 minutes on two cores);
 2. ``exporters.export_onnx`` traces the trained decision module into one ONNX graph;
 3. ``cdplan.Planner`` (numpy + onnxruntime only) loads that graph and drives 20 test episodes
    of the simulator; the metrics are printed.

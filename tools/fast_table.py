@@ -29,6 +29,37 @@ def imitation_seconds(run: Path) -> float:
     raise ValueError(f"{run}/log.csv: expected a validation row, got none")
 
 
+def phases(run: Path) -> dict[str, float]:
+    """Where a run's wall time went (s), from ``log.csv``'s wall-time stamps: each row's time
+    since the previous row goes to its phase (imitation epochs incl. the demonstrations,
+    validations, RL groups; a group in which the target net was updated also holds the
+    refresh of every cached target, estimated as its median excess over plain groups)."""
+    import statistics
+
+    with open(run / "log.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    out = {"imitation": 0.0, "validation": 0.0, "rl_groups": 0.0}
+    plain: list[float] = []
+    updated: list[float] = []
+    prev_wall, prev_updates = 0.0, "0"
+    for r in rows:
+        dt = float(r["wall_time"]) - prev_wall
+        prev_wall = float(r["wall_time"])
+        if r["phase"] == "il":
+            out["imitation"] += dt
+        elif r["phase"] == "val":
+            out["validation"] += dt
+        else:
+            out["rl_groups"] += dt
+            (updated if r["target_updates"] != prev_updates else plain).append(dt)
+            prev_updates = r["target_updates"]
+    excess = statistics.median(updated) - statistics.median(plain) if updated and plain else 0.0
+    out["target_refresh"] = max(0.0, excess) * len(updated)
+    out["rl_groups"] -= out["target_refresh"]
+    out["total_logged"] = prev_wall
+    return {k: round(v, 1) for k, v in out.items()}
+
+
 def row(run: Path) -> dict:
     s = json.loads((run / "summary.json").read_text())
     r = json.loads((run / "result.json").read_text())
@@ -50,6 +81,7 @@ def row(run: Path) -> dict:
         "test_collision": m["collision_rate"],
         "test_timeout": m["timeout_rate"],
         "test_nav_time": m["nav_time"],
+        "phases_s": phases(run),
     }
 
 
@@ -76,6 +108,18 @@ def main(argv: list[str] | None = None) -> int:
             f"**{r['val_success']:.3f}** | {r['val_collision']:.3f} / {r['val_timeout']:.3f} | "
             f"**{r['test_success']:.3f}** [{lo:.3f}, {hi:.3f}] | {r['test_nav_time']:.2f} s |"
         )
+    print(
+        "\n| state | seed | imitation | RL groups (SGD + episodes) | target refreshes | "
+        "validations |"
+    )
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        p, w = r["phases_s"], r["phases_s"]["total_logged"]
+        cells = [
+            f"{p[k]:.0f} s ({100 * p[k] / w:.0f} %)"
+            for k in ("imitation", "rl_groups", "target_refresh", "validation")
+        ]
+        print(f"| {r['state']} | {r['seed']} | " + " | ".join(cells) + " |")
     atomic_write_json(args.out, {"protocol": "examples/sweeps/fast.toml", "runs": rows}, indent=1)
     return 0
 
