@@ -125,8 +125,8 @@ def _error(spec_data, path: str, value, message: str) -> None:
         ),
         (
             "presets.fast.base",
-            "fast",
-            f"presets.fast.base: expected one of {sorted(PRESETS)}, got 'fast'",
+            "rapid",
+            f"presets.fast.base: expected one of {sorted(PRESETS)}, got 'rapid'",
         ),
         (
             "grid.preset",
