@@ -15,28 +15,38 @@ import argparse
 import re
 from pathlib import Path
 
-#: (label, frames that mark the row: ``func`` or ``func@part-of-its-file``): the trainer's hot
-#: paths, in call order.
+#: (label, marks): a sample counts when any mark matches its stack. A mark is terms joined by
+#: ``&`` (all must hold); a term ``func`` or ``func@part-of-its-file`` matches a frame of that
+#: function (py-spy writes ``Class.method``; the method name is enough), ``!term`` its absence.
 ROWS = (
     ("SGD steps (`sgd_step`)", ("sgd_step",)),
     ("- backward (`loss.backward`)", ("backward",)),
-    ("- forward of V (`evaluate`)", ("evaluate",)),
+    ("- forward of V (`evaluate`)", ("evaluate&sgd_step",)),
     ("- optimizer step (Adam)", ("step@torch/optim",)),
-    ("episodes in lockstep (`run_group`)", ("run_group",)),
-    ("- batched decision forward (`_decide`)", ("_decide",)),
-    ("- simulator step + ORCA obstacles (`CrowdNavEnv.step`)", ("step@cdplan/sim/env",)),
+    ("RL episodes in lockstep (`run_group`, not in validation)", ("run_group&!validate",)),
+    ("- batched decision forward (`_decide`)", ("_decide&!validate",)),
+    ("- simulator step + ORCA obstacles (`CrowdNavEnv.step`)", ("step@cdplan/sim&!validate",)),
     ("target refresh (`refresh_targets`)", ("refresh_targets", "refresh_all_targets")),
     ("replay: store episodes (`push_episode`)", ("push_episode",)),
-    ("replay sampling (`sample`)", ("sample",)),
-    ("validation (`validate`)", ("validate",)),
-    ("checkpoint writes (`checkpoint`)", ("checkpoint",)),
+    ("replay sampling (`sample`)", ("sample@cdplan/train",)),
+    ("validation episodes (`validate`)", ("validate",)),
+    ("checkpoint writes (`checkpoint`)", ("checkpoint@cdplan/train",)),
 )
 _FRAME = re.compile(r"^(?P<func>[^ (]+) \((?P<file>[^:)]+)")
 
 
+def _term(frames: list[re.Match[str]], term: str) -> bool:
+    func, _, file_part = term.partition("@")
+    return any(
+        (m["func"] == func or m["func"].endswith("." + func)) and file_part in m["file"]
+        for m in frames
+    )
+
+
 def _marks(frames: list[re.Match[str]], mark: str) -> bool:
-    func, _, file_part = mark.partition("@")
-    return any(m["func"] == func and file_part in m["file"] for m in frames)
+    return all(
+        not _term(frames, t[1:]) if t.startswith("!") else _term(frames, t) for t in mark.split("&")
+    )
 
 
 def shares(path: Path) -> tuple[dict[str, float], int]:

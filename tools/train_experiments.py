@@ -186,9 +186,9 @@ def plot(
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(states), figsize=(6 * len(states), 4.5), squeeze=False)
-    colours = plt.get_cmap("tab20")
     reference = reference or []
     ref_presets = [p for p in dict.fromkeys(r["preset"] for r in reference) if p not in presets]
+    colours = plt.get_cmap("tab10" if len(presets) + len(ref_presets) <= 10 else "tab20")
     everything = [*curves, *reference]
     for ax, state in zip(axes[0], states, strict=True):
         for k, preset in enumerate([*presets, *ref_presets]):

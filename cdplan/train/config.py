@@ -405,7 +405,7 @@ class TrainConfig:
 
 PRESETS: dict[str, dict[str, Any]] = {
     # Minutes, the default of `cdplan train` (docs/training.md, "The fast preset"): Adam, 12
-    # SGD batches per episode instead of 100 (2500 episodes for a third of 2000 of paper's),
+    # SGD batches per episode instead of 100 (2500 x 12 = 30 000 SGD steps, paper 200 000),
     # epsilon over the same first 800 episodes, timed-out episodes stored and the learning rate
     # annealed to a tenth. Every deviation from Algorithm 1 is in docs/design-decisions.md,
     # "The fast preset".
