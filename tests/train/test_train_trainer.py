@@ -114,7 +114,7 @@ def test_config_validation_names_the_field():
     with pytest.raises(ValueError, match=re.escape("epsilon_start: expected a value in [0, 1]")):
         TrainConfig(epsilon_start=1.5)
     with pytest.raises(ValueError, match=re.escape("preset: expected one of")):
-        preset("fast")
+        preset("rapid")
     with pytest.raises(ValueError, match=re.escape("config: unknown fields ['bogus']")):
         TrainConfig.from_dict({"bogus": 1})
 
