@@ -20,20 +20,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def imitation_seconds(run: Path) -> float:
-    """Wall time (s) at the first validation, i.e. demonstrations + imitation + that validation."""
-    with open(run / "log.csv", newline="") as f:
-        for row in csv.DictReader(f):
-            if row["phase"] == "val":
-                return float(row["wall_time"])
-    raise ValueError(f"{run}/log.csv: expected a validation row, got none")
-
-
 def phases(run: Path) -> dict[str, float]:
     """Where a run's wall time went (s), from ``log.csv``'s wall-time stamps: each row's time
     since the previous row goes to its phase (imitation epochs incl. the demonstrations,
     validations, RL groups; a group in which the target net was updated also holds the
-    refresh of every cached target, estimated as its median excess over plain groups)."""
+    refresh of every cached target, estimated as its median excess over plain groups);
+    ``first_validation_done``: the wall time at the first validation's end (demonstrations,
+    imitation and that validation)."""
     import statistics
 
     with open(run / "log.csv", newline="") as f:
@@ -42,6 +35,7 @@ def phases(run: Path) -> dict[str, float]:
     plain: list[float] = []
     updated: list[float] = []
     prev_wall, prev_updates = 0.0, "0"
+    out["first_validation_done"] = next(float(r["wall_time"]) for r in rows if r["phase"] == "val")
     for r in rows:
         dt = float(r["wall_time"]) - prev_wall
         prev_wall = float(r["wall_time"])
@@ -64,13 +58,12 @@ def row(run: Path) -> dict:
     s = json.loads((run / "summary.json").read_text())
     r = json.loads((run / "result.json").read_text())
     m, ci = r["metrics"], r["ci95"]
-    return {
+    out = {
         "run": run.name,
         "state": s["config"]["state"],
         "seed": s["config"]["seed"],
         "torch_threads": s["config"]["torch_threads"],
         "wall_time_s": round(s["wall_time_s"], 1),
-        "imitation_s": round(imitation_seconds(run), 1),
         "val_cases": s["validation"]["cases"],
         "val_success": s["validation"]["success_rate"],
         "val_collision": s["validation"]["collision_rate"],
@@ -83,6 +76,8 @@ def row(run: Path) -> dict:
         "test_nav_time": m["nav_time"],
         "phases_s": phases(run),
     }
+    out["imitation_s"] = out["phases_s"]["first_validation_done"]
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:

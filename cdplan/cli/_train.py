@@ -12,7 +12,7 @@ import argparse
 from typing import Any
 
 from ._checks import check_output_dir
-from ._dataclass_args import DataclassOptions, arg_type
+from ._dataclass_args import DataclassOptions, arg_type, format_value
 
 #: The preset of a ``cdplan train`` without ``--preset``.
 DEFAULT_PRESET = "fast"
@@ -21,7 +21,6 @@ DEFAULT_PRESET = "fast"
 def _options() -> DataclassOptions[Any]:
     import dataclasses
 
-    from cdplan.cli._dataclass_args import format_value
     from cdplan.train.config import PRESETS, TrainConfig, parse_mix
 
     # the help shows the default preset's values, and the paper's beside those it changes
