@@ -202,6 +202,11 @@ class TrainConfig:
         "RL learning rate at the last RL episode as a fraction of --rl-lr, annealed linearly "
         "from --rl-lr over the RL episodes (set per group of episodes); 1 = constant (the paper)",
     )
+    rl_lr_anneal_episodes: int = _f(
+        0,
+        "RL episodes the learning-rate anneal spans, after which it stays at --rl-lr-final; "
+        "0 = all of them (an extended run keeps its source's span: `cdplan train --extend-from`)",
+    )
     progress_kappa: float = _f(
         0.0,
         "progress term (per m, not in the paper): potential-based shaping "
@@ -316,6 +321,7 @@ class TrainConfig:
             "final_val_cases",
             "icarl_warmup_episodes",
             "icarl_ramp_episodes",
+            "rl_lr_anneal_episodes",
         )
         for name in counts:
             if getattr(self, name) < 0:
@@ -347,10 +353,12 @@ class TrainConfig:
     def rl_lr_at(self, episode: int) -> float:
         """The RL learning rate of the SGD batches after RL episode ``episode`` (0-based, the
         group's first): ``rl_lr`` annealed linearly to ``rl_lr_final * rl_lr`` at the last
-        episode; exactly ``rl_lr`` throughout when ``rl_lr_final`` is 1."""
+        episode of the anneal's span (``rl_lr_anneal_episodes``, or all RL episodes when 0),
+        then held; exactly ``rl_lr`` throughout when ``rl_lr_final`` is 1."""
         if self.rl_lr_final == 1.0:
             return self.rl_lr
-        frac = min(1.0, episode / max(1, self.rl_episodes - 1))
+        span = self.rl_lr_anneal_episodes or self.rl_episodes
+        frac = min(1.0, episode / max(1, span - 1))
         return self.rl_lr * (1.0 - (1.0 - self.rl_lr_final) * frac)
 
     def icarl_weight_at(self, episode: int) -> float:
@@ -365,18 +373,23 @@ class TrainConfig:
         return self.icarl_weight * frac
 
     def extended(self, rl_episodes: int) -> TrainConfig:
-        """This config with more RL episodes and the same exploration schedule.
+        """This config with more RL episodes and the same exploration and learning-rate schedules.
 
         ``epsilon_decay`` is rescaled so that :meth:`epsilon` is unchanged for every episode
-        (the decay still ends at episode ``epsilon_decay * self.rl_episodes``): a run of the
-        extended config equals this one over this one's episodes, then goes on.
+        (the decay still ends at episode ``epsilon_decay * self.rl_episodes``), and an annealed
+        learning rate keeps its span (``rl_lr_anneal_episodes``), so :meth:`rl_lr_at` is
+        unchanged too and then stays at the final rate: a run of the extended config equals
+        this one over this one's episodes, then goes on.
         """
         if rl_episodes <= self.rl_episodes:
             raise ValueError(
                 f"rl_episodes: expected more than the run's {self.rl_episodes}, got {rl_episodes}"
             )
         span = self.epsilon_decay * self.rl_episodes
-        return self.replace(rl_episodes=rl_episodes, epsilon_decay=span / rl_episodes)
+        changes: dict[str, Any] = {"rl_episodes": rl_episodes, "epsilon_decay": span / rl_episodes}
+        if self.rl_lr_final != 1.0 and self.rl_lr_anneal_episodes == 0:
+            changes["rl_lr_anneal_episodes"] = self.rl_episodes
+        return self.replace(**changes)
 
     def to_dict(self) -> dict[str, Any]:
         """Every field by name (JSON-ready; tuples stay tuples until serialized), except

@@ -17,7 +17,7 @@ torch = pytest.importorskip("torch")
 
 from cdplan.cli import main  # noqa: E402
 from cdplan.runtime import DEFAULT_REWARD, ModelSpec, RewardConstants, discount  # noqa: E402
-from cdplan.train import DecisionModule, TrainConfig, preset, train  # noqa: E402
+from cdplan.train import DecisionModule, TrainConfig, extend, preset, train  # noqa: E402
 from cdplan.train.replay import ReplayMemory  # noqa: E402
 from cdplan.train.rollout import EpisodeResult, make_envs, next_obstacle_velocities  # noqa: E402
 from cdplan.train.trainer import _Run  # noqa: E402
@@ -35,6 +35,7 @@ NEW_DEFAULTS = {
     "icarl_weight": 1.0,
     "icarl_warmup_episodes": 0,
     "icarl_ramp_episodes": 0,
+    "rl_lr_anneal_episodes": 0,
 }
 #: The presets as they were before the experiment options existed (dumped from ``preset(name)
 #: .to_dict()`` then).
@@ -240,6 +241,21 @@ def test_rl_learning_rate_anneals_linearly_to_its_final_fraction(tmp_path):
     assert state["optimizer"]["param_groups"][0]["lr"] == pytest.approx(cfg.rl_lr_at(12))
 
 
+def test_an_extended_annealed_run_keeps_its_anneal_then_holds_the_final_rate(tmp_path):
+    cfg = preset("smoke", optimizer="adam", rl_lr_final=0.1)
+    longer = cfg.extended(32)
+    assert longer.rl_lr_anneal_episodes == 16
+    assert [longer.rl_lr_at(e) for e in range(16)] == [cfg.rl_lr_at(e) for e in range(16)]
+    assert longer.rl_lr_at(16) == longer.rl_lr_at(31) == pytest.approx(0.0001)
+    assert longer.extended(64).rl_lr_anneal_episodes == 16  # the span survives a second extension
+    assert preset("smoke").extended(32).rl_lr_anneal_episodes == 0  # constant rate: nothing to keep
+    train(cfg, tmp_path / "short")
+    extend(tmp_path / "short", tmp_path / "ext", 32)
+    train(longer, tmp_path / "ext", resume=True)
+    train(longer, tmp_path / "unbroken")
+    assert _weights_hash(tmp_path / "ext") == _weights_hash(tmp_path / "unbroken")
+
+
 def test_bf16_autocast_runs_the_forward_in_bf16_close_to_fp32(tmp_path):
     from cdplan.train.replay import prepare_raw, prepared_value_input
     from cdplan.train.trainer import sgd_autocast
@@ -303,6 +319,7 @@ def test_oracle_velocities_change_only_the_propagation():
         ({"progress_kappa": -0.1}, "progress_kappa: expected a finite value >= 0, got -0.1"),
         ({"n_step": 0}, "n_step: expected > 0, got 0"),
         ({"rl_lr_final": 1.5}, "rl_lr_final: expected a value in [0, 1], got 1.5"),
+        ({"rl_lr_anneal_episodes": -1}, "rl_lr_anneal_episodes: expected >= 0, got -1"),
     ],
 )
 def test_bad_option_values(change, message):
