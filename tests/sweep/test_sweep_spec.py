@@ -221,6 +221,6 @@ def test_load_spec_errors(tmp_path):
 
 def test_the_example_spec_parses():
     spec = load_spec(Path(__file__).parents[2] / "examples" / "sweeps" / "table7.toml")
-    assert spec.name == "table7" and len(spec.cells) == 18
-    assert spec.cells[0].id == "lstm-rl-v1-circle-crossing-s0-fast"
-    assert spec.cells[0].config == TrainConfig(**PRESETS["fast"], state="v1", seed=0)
+    assert spec.name == "table7" and len(spec.cells) == 21
+    assert spec.cells[0].id == "lstm-rl-causal-circle-crossing-s0-fast"
+    assert spec.cells[0].config == TrainConfig(**PRESETS["fast"], state="causal", seed=0)
