@@ -20,10 +20,12 @@ from cdplan.runtime import (
     ARENA_GOAL_DISTANCE_M,
     DEFAULT_REWARD,
     METADATA_KEY,
+    NEAREST_POINT,
     OUTPUT_NAMES,
     ModelSpec,
     RewardConstants,
     StateSpec,
+    WallRows,
     graph_input_names,
     lag_suffix,
 )
@@ -54,6 +56,14 @@ def module_spec(module: Any) -> tuple[str, str, StateSpec, float, float]:
     if outs != OUTPUT_NAMES:
         raise ValueError(f"module.output_names: expected {list(OUTPUT_NAMES)}, got {list(outs)}")
     return str(module.backbone), str(module.state), spec, float(module.dt), float(module.gamma)
+
+
+def module_wall_rows(module: Any) -> WallRows:
+    """How the module's inputs show walls (``module.wall_rows``; absent: one nearest point)."""
+    walls = getattr(module, "wall_rows", NEAREST_POINT)
+    if not isinstance(walls, WallRows):
+        raise ValueError(f"module.wall_rows: expected a cdplan.runtime.WallRows, got {walls!r}")
+    return walls
 
 
 def module_reward(module: Any) -> RewardConstants:
@@ -197,6 +207,7 @@ def export_onnx(
             f"radius, v_pref, goal_range_m, v_pref_range, radius_range"
         )
     backbone, state_name, state, dt, gamma = module_spec(module)
+    walls = module_wall_rows(module)
     prov = provenance(meta.get("checkpoint"))
     prov.update(meta.get("provenance") or {})
     spec = ModelSpec(
@@ -214,6 +225,9 @@ def export_onnx(
         goal_range_m=float(meta.get("goal_range_m", ARENA_GOAL_DISTANCE_M)),
         v_pref_range=_pair(meta.get("v_pref_range")),
         radius_range=_pair(meta.get("radius_range")),
+        wall_radius=walls.radius,
+        wall_points=walls.points,
+        wall_spacing=walls.spacing,
     )
     rows = fixed_obstacles if fixed_obstacles is not None else _TRACE_ROWS
     args = example_inputs(state, batch=_TRACE_BATCH, rows=rows)

@@ -89,7 +89,7 @@ class SensitivityProbe:
                 (o,),
                 histories=(h,),
                 rows=spec.fixed_obstacles,
-                wall_radius=spec.wall_radius,
+                wall_rows=spec.wall_rows,
             )
             base = self._action(feed)
             if base != cmd.action:

@@ -10,6 +10,7 @@ from ._goal import goal_reached as goal_reached
 from ._goal import intermediate_goal as intermediate_goal
 from ._history import HistoryBuffer as HistoryBuffer
 from ._layout import CURRENT_INPUTS as CURRENT_INPUTS
+from ._layout import NEAREST_POINT as NEAREST_POINT
 from ._layout import OBSTACLE_POS as OBSTACLE_POS
 from ._layout import OBSTACLE_PX as OBSTACLE_PX
 from ._layout import OBSTACLE_PY as OBSTACLE_PY
@@ -30,6 +31,8 @@ from ._layout import ROBOT_VEL as ROBOT_VEL
 from ._layout import ROBOT_VX as ROBOT_VX
 from ._layout import ROBOT_VY as ROBOT_VY
 from ._layout import WALL_RADIUS as WALL_RADIUS
+from ._layout import WALL_SPACING as WALL_SPACING
+from ._layout import WallRows as WallRows
 from ._layout import graph_input_names as graph_input_names
 from ._layout import history_input_names as history_input_names
 from ._layout import history_of as history_of
@@ -37,6 +40,7 @@ from ._layout import lag_suffix as lag_suffix
 from ._layout import nearest_wall_points as nearest_wall_points
 from ._layout import obstacle_rows as obstacle_rows
 from ._layout import pack_inputs as pack_inputs
+from ._layout import sampled_wall_points as sampled_wall_points
 from ._layout import write_observation as write_observation
 from ._model_spec import ARENA_GOAL_DISTANCE_M as ARENA_GOAL_DISTANCE_M
 from ._model_spec import FORMAT_VERSION as FORMAT_VERSION

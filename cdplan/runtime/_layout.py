@@ -24,17 +24,22 @@ float32 graph exact far from the world origin (UTM-scale coordinates), where wor
 float32 positions would be rounded to metres.
 
 **Static geometry** (docs/runtime.md, "Walls and pillars"). Pillars are obstacle rows with zero
-velocity and need nothing here. Each wall segment of ``Observation.walls`` becomes one extra
-obstacle row after the observation's own rows: the point of the segment nearest to that
-observation's robot, zero velocity, radius ``wall_radius`` (the model spec's
-``static_geometry``; :data:`WALL_RADIUS` = 0 m, the wall's surface). An observation with n
-obstacles and m walls therefore fills n + m rows. Without walls the rows are exactly the
-observation's, so every graph (bundled ones included) takes walls unchanged.
+velocity and need nothing here. Each wall segment of ``Observation.walls`` becomes
+``wall_rows.points`` (k, odd) extra obstacle rows after the observation's own rows, zero
+velocity, radius ``wall_rows.radius`` (:class:`WallRows`, from the model spec's
+``static_geometry``): the point of the segment nearest to that observation's robot and, for
+k > 1, the points ``j * wall_rows.spacing`` m from it along the segment (j = +-1 .. +-(k-1)/2,
+clipped to the segment's ends), wall by wall. k = 1 (:data:`NEAREST_POINT`, every graph before
+spec format 4) is the nearest point alone. An observation with n obstacles and m walls
+therefore fills n + k m rows. Without walls the rows are exactly the observation's, so every
+graph (bundled ones included) takes walls unchanged.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import MutableMapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -57,6 +62,36 @@ CURRENT_INPUTS = ("robot", "obstacles", "obstacle_mask")
 OUTPUT_NAMES = ("q", "action", "velocity")
 #: Radius (m) of a wall's nearest-point row: 0, the nearest point is the wall's surface.
 WALL_RADIUS = 0.0
+#: Spacing (m) of a wall's sampled points along the segment (:class:`WallRows`).
+WALL_SPACING = 0.25
+
+
+@dataclass(frozen=True, kw_only=True)
+class WallRows:
+    """How each wall segment becomes obstacle rows (module docstring, "Static geometry").
+
+    ``radius`` (m, >= 0) of each row; ``points`` (odd, >= 1) rows per wall: the nearest point
+    and ``(points - 1) / 2`` points on each side of it, ``spacing`` m (> 0) apart along the
+    segment. ``ValueError`` naming the field for a bad value.
+    """
+
+    radius: float = WALL_RADIUS
+    points: int = 1
+    spacing: float = WALL_SPACING
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.radius) and self.radius >= 0):
+            raise ValueError(f"wall radius: expected a finite number >= 0, got {self.radius}")
+        if isinstance(self.points, bool) or not isinstance(self.points, int):
+            raise ValueError(f"wall points: expected an odd integer >= 1, got {self.points!r}")
+        if self.points < 1 or self.points % 2 == 0:
+            raise ValueError(f"wall points: expected an odd integer >= 1, got {self.points}")
+        if not (math.isfinite(self.spacing) and self.spacing > 0):
+            raise ValueError(f"wall spacing: expected a finite number > 0 (m), got {self.spacing}")
+
+
+#: One row per wall, its nearest point, radius 0 (every graph before spec format 4).
+NEAREST_POINT = WallRows()
 #: Preallocated feed sets kept in a :func:`pack_inputs` cache (one per distinct shape).
 MAX_CACHED_SHAPES = 64
 
@@ -92,22 +127,43 @@ def nearest_wall_points(point: np.ndarray, walls: np.ndarray) -> np.ndarray:
     return a + ab * t[:, None]
 
 
-def obstacle_rows(obs: Observation, *, wall_radius: float = WALL_RADIUS) -> np.ndarray:
-    """The obstacle rows the graph sees for ``obs``, (n + m, 5) float64, world frame: its
-    obstacles, then one row per wall (nearest point to the robot, zero velocity,
-    ``wall_radius``). Without walls, ``obs.obstacles`` itself."""
+def sampled_wall_points(point: np.ndarray, walls: np.ndarray, points: int, spacing: float):
+    """(m * points, 2) float64: per segment of ``walls`` (m, 4), its point nearest to ``point``
+    (2,) and the points ``j * spacing`` m from it along the segment, j = -(points - 1) / 2 ..
+    (points - 1) / 2 in order, clipped to the segment (:class:`WallRows`). ``points`` 1 is
+    :func:`nearest_wall_points`."""
+    if points == 1:
+        return nearest_wall_points(point, walls)
+    a = walls[:, 0:2]
+    ab = walls[:, 2:4] - a
+    length = np.hypot(ab[:, 0], ab[:, 1])
+    unit = np.zeros_like(ab)
+    np.divide(ab, length[:, None], out=unit, where=length[:, None] > 0.0)
+    along = np.einsum("ij,ij->i", point - a, unit)  # arc position of the nearest point (m)
+    half = (points - 1) // 2
+    offsets = spacing * np.arange(-half, half + 1, dtype=np.float64)
+    s = np.clip(np.clip(along, 0.0, length)[:, None] + offsets[None, :], 0.0, length[:, None])
+    return (a[:, None, :] + unit[:, None, :] * s[..., None]).reshape(-1, 2)
+
+
+def obstacle_rows(obs: Observation, *, wall_rows: WallRows = NEAREST_POINT) -> np.ndarray:
+    """The obstacle rows the graph sees for ``obs``, (n + k m, 5) float64, world frame: its
+    obstacles, then ``k = wall_rows.points`` rows per wall (module docstring; zero velocity,
+    ``wall_rows.radius``). Without walls, ``obs.obstacles`` itself."""
     walls = obs.walls
     if not walls.shape[0]:
         return obs.obstacles
-    rows = np.zeros((walls.shape[0], OBSTACLE_DIM), dtype=np.float64)
-    rows[:, OBSTACLE_POS] = nearest_wall_points(obs.robot_pos, walls)
-    rows[:, OBSTACLE_RADIUS] = wall_radius
+    rows = np.zeros((walls.shape[0] * wall_rows.points, OBSTACLE_DIM), dtype=np.float64)
+    rows[:, OBSTACLE_POS] = sampled_wall_points(
+        obs.robot_pos, walls, wall_rows.points, wall_rows.spacing
+    )
+    rows[:, OBSTACLE_RADIUS] = wall_rows.radius
     return np.concatenate([obs.obstacles, rows])
 
 
-def graph_rows(obs: Observation) -> int:
-    """How many obstacle rows ``obs`` fills (n obstacles + m walls)."""
-    return obs.n_obstacles + obs.n_walls
+def graph_rows(obs: Observation, *, wall_rows: WallRows = NEAREST_POINT) -> int:
+    """How many obstacle rows ``obs`` fills (n obstacles + k rows for each of its m walls)."""
+    return obs.n_obstacles + wall_rows.points * obs.n_walls
 
 
 def write_observation(
@@ -117,16 +173,16 @@ def write_observation(
     obs: Observation,
     origin: np.ndarray | None,
     *,
-    wall_radius: float = WALL_RADIUS,
+    wall_rows: WallRows = NEAREST_POINT,
 ) -> None:
     """Write ``obs`` into one row: ``robot`` (8,), ``obstacles`` (M, 5), ``mask`` (M,)
-    (M >= n + m: its obstacles, then its walls' nearest-point rows, :func:`obstacle_rows`).
+    (M >= n + k m: its obstacles, then its walls' rows, :func:`obstacle_rows`).
 
     Positions are ``obs``'s minus ``origin`` (float64 subtraction, then the cast to the arrays'
     dtype); ``origin=None`` keeps the world frame. Rows past n + m are zeroed (arrays are
     reused).
     """
-    rows = obstacle_rows(obs, wall_radius=wall_radius)
+    rows = obstacle_rows(obs, wall_rows=wall_rows)
     n = rows.shape[0]
     if n > obstacles.shape[0]:
         raise ValueError(f"obstacles: expected at most {obstacles.shape[0]} rows, got {n}")
@@ -190,7 +246,7 @@ def pack_inputs(
     histories: Sequence[HistoryBuffer] | None = None,
     rows: int | None = None,
     cache: MutableMapping[tuple[int, ...], dict[str, np.ndarray]] | None = None,
-    wall_radius: float = WALL_RADIUS,
+    wall_rows: WallRows = NEAREST_POINT,
 ) -> dict[str, np.ndarray]:
     """The graph inputs (float32, keyed and ordered by :func:`graph_input_names`) for a batch.
 
@@ -200,8 +256,9 @@ def pack_inputs(
     :class:`HistoryBuffer` (after ``begin(obs)``), read with :func:`history_of`. Omit them for
     a spec without history. Each obstacle input is padded (mask 0) to the batch's largest
     count, or to ``rows`` for a fixed-shape graph (``ValueError`` when a row set is longer).
-    Walls become nearest-point rows after the obstacles, radius ``wall_radius`` (m; the model
-    spec's, module docstring), so a row set holds n + m rows.
+    Walls become ``wall_rows.points`` rows each after the obstacles (the model spec's
+    :attr:`~cdplan.runtime.ModelSpec.wall_rows`, module docstring), so a row set holds n + k m
+    rows.
     Positions are robot-centred (module docstring). ``cache``: a dict the caller owns; arrays
     of a shape seen before are reused from it (no allocation per tick), so the result is only
     valid until the next call with the same cache. ``ValueError`` naming the argument when
@@ -236,9 +293,9 @@ def pack_inputs(
                     f"{name}: expected {b} entries of {want} (the spec's history lags), "
                     f"got {[len(p) for p in got]}"
                 )
-    widths = [_width([graph_rows(o) for o in observations], rows, "obstacles")]
+    widths = [_width([graph_rows(o, wall_rows=wall_rows) for o in observations], rows, "obstacles")]
     for j, k in enumerate(obs_lags):
-        counts = [graph_rows(p[j]) for p in past_obs]
+        counts = [graph_rows(p[j], wall_rows=wall_rows) for p in past_obs]
         widths.append(_width(counts, rows, f"obstacles (history lag {k})"))
     key = (b, *widths)
     feed = cache.get(key) if cache is not None else None
@@ -250,7 +307,7 @@ def pack_inputs(
             cache[key] = feed
     robot, obst, mask = feed["robot"], feed["obstacles"], feed["obstacle_mask"]
     for i, o in enumerate(observations):
-        write_observation(robot[i], obst[i], mask[i], o, o.robot_pos, wall_radius=wall_radius)
+        write_observation(robot[i], obst[i], mask[i], o, o.robot_pos, wall_rows=wall_rows)
     if not history:
         return feed
     lagged = [
@@ -260,7 +317,7 @@ def pack_inputs(
     actions = [feed[f"action_lag{m}"] for m in act_lags]
     for i, o in enumerate(observations):
         for (r_k, o_k, m_k), p in zip(lagged, past_obs[i], strict=True):
-            write_observation(r_k[i], o_k[i], m_k[i], p, o.robot_pos, wall_radius=wall_radius)
+            write_observation(r_k[i], o_k[i], m_k[i], p, o.robot_pos, wall_rows=wall_rows)
         for a, v in zip(actions, past_act[i], strict=True):
             a[i] = v
     return feed

@@ -34,7 +34,10 @@ static_geometry      (version 3) how the graph sees walls: ``{"walls": "nearest-
                      nearest to the robot with zero velocity and radius ``wall_radius`` (m),
                      after the observation's own rows (:func:`cdplan.runtime.pack_inputs`).
                      Pillars are obstacle rows with zero velocity. Versions 1 and 2: the same
-                     encoding, radius :data:`~cdplan.runtime._layout.WALL_RADIUS`
+                     encoding, radius :data:`~cdplan.runtime._layout.WALL_RADIUS`. Version 4
+                     adds ``"wall_points": k, "wall_spacing": s`` (odd k >= 1, s > 0 m): each
+                     wall is k rows, its nearest point and the points ``j s`` m from it along
+                     the segment (:class:`~cdplan.runtime.WallRows`); versions 1-3: k = 1
 ===================  ============================================================================
 
 **Version history.**
@@ -51,6 +54,10 @@ static_geometry      (version 3) how the graph sees walls: ``{"walls": "nearest-
 * **3**: adds the required ``static_geometry`` block (the wall encoding above). The graph
   interface is unchanged: walls only add obstacle rows, so version 1 and 2 files load with the
   same encoding and, without walls, give the same commands as before.
+* **4**: the ``static_geometry`` block also holds ``wall_points`` and ``wall_spacing``
+  (required), so a graph can be trained to see each wall as several points along it (its
+  extent and direction, not only its nearest point). Interface unchanged; a version-3 file is
+  ``wall_points`` 1 and gives the same commands as before.
 
 Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._layout`.
 """
@@ -65,14 +72,14 @@ from typing import Any
 import numpy as np
 
 from ._actions import HEADINGS, N_ACTIONS, SPEED_FRACTIONS
-from ._layout import OUTPUT_NAMES, WALL_RADIUS, graph_input_names
+from ._layout import OUTPUT_NAMES, WALL_RADIUS, WALL_SPACING, WallRows, graph_input_names
 from ._reward import DEFAULT_REWARD, RewardConstants
 from ._spec import StateSpec
 
 METADATA_KEY = "cdplan.spec"
 FORMAT_NAME = "cdplan.planner"
-FORMAT_VERSION = 3
-KNOWN_FORMAT_VERSIONS = (1, 2, 3)
+FORMAT_VERSION = 4
+KNOWN_FORMAT_VERSIONS = (1, 2, 3, 4)
 #: The wall encodings this runtime knows (the ``static_geometry`` block's ``walls``).
 WALL_ENCODINGS = ("nearest-point-rows",)
 #: The goal distance every arena-trained model saw: CrowdNav's robot starts at (0, -4) with the
@@ -105,6 +112,7 @@ _TOP_LEVEL_KEYS = {
     1: _TOP_LEVEL_KEYS_V1,
     2: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges"},
     3: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
+    4: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
 }
 #: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
 _ACTION_TOL = 1e-6
@@ -156,19 +164,26 @@ def _ranges(block: Any) -> dict[str, Any]:
     return out
 
 
-def _static_geometry(block: Any) -> dict[str, Any]:
-    """``ModelSpec`` keyword arguments from a version-3 ``static_geometry`` block."""
+def _static_geometry(block: Any, version: int) -> dict[str, Any]:
+    """``ModelSpec`` keyword arguments from a version-3 or -4 ``static_geometry`` block."""
     where = "model spec 'static_geometry'"
-    unknown = sorted(set(block) - {"walls", "wall_radius"})
+    known = ["walls", "wall_radius"] + (["wall_points", "wall_spacing"] if version >= 4 else [])
+    unknown = sorted(set(block) - set(known))
     if unknown:
-        raise ValueError(f"{where}: unknown fields {unknown} (known: walls, wall_radius)")
+        raise ValueError(f"{where}: unknown fields {unknown} (known: {', '.join(known)})")
     encoding = _require(block, "walls", str, where)
     if encoding not in WALL_ENCODINGS:
         raise ValueError(
             f"{where}: field 'walls' expected one of {list(WALL_ENCODINGS)}, got {encoding!r}"
         )
-    radius = float(_require(block, "wall_radius", (int, float), where))
-    return {"wall_encoding": encoding, "wall_radius": radius}
+    out = {
+        "wall_encoding": encoding,
+        "wall_radius": float(_require(block, "wall_radius", (int, float), where)),
+    }
+    if version >= 4:
+        out["wall_points"] = _require(block, "wall_points", int, where)
+        out["wall_spacing"] = float(_require(block, "wall_spacing", (int, float), where))
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -195,8 +210,12 @@ class ModelSpec:
     radius_range: tuple[float, float] | None = None
     #: How the graph sees walls (:data:`WALL_ENCODINGS`; module docstring).
     wall_encoding: str = WALL_ENCODINGS[0]
-    #: Radius (m) of a wall's nearest-point obstacle row.
+    #: Radius (m) of a wall's obstacle rows.
     wall_radius: float = WALL_RADIUS
+    #: Obstacle rows per wall (odd; 1 = its nearest point, every file before format 4).
+    wall_points: int = 1
+    #: Spacing (m) of a wall's rows along it (used when ``wall_points`` > 1).
+    wall_spacing: float = WALL_SPACING
 
     def __post_init__(self) -> None:
         if self.wall_encoding not in WALL_ENCODINGS:
@@ -209,6 +228,10 @@ class ModelSpec:
                 f"model spec: static_geometry 'wall_radius' expected a finite number >= 0, "
                 f"got {self.wall_radius}"
             )
+        try:
+            self.wall_rows  # noqa: B018 - validates wall_points and wall_spacing
+        except ValueError as exc:
+            raise ValueError(f"model spec: static_geometry: {exc}") from None
         if not (math.isfinite(self.goal_range_m) and self.goal_range_m > 0):
             raise ValueError(
                 f"model spec: ranges 'goal_distance_m' expected a number > 0, "
@@ -243,6 +266,11 @@ class ModelSpec:
     @property
     def input_names(self) -> tuple[str, ...]:
         return graph_input_names(self.state)
+
+    @property
+    def wall_rows(self) -> WallRows:
+        """How the graph sees each wall (what :func:`cdplan.runtime.pack_inputs` takes)."""
+        return WallRows(radius=self.wall_radius, points=self.wall_points, spacing=self.wall_spacing)
 
     @property
     def v_pref_interval(self) -> tuple[float, float]:
@@ -280,7 +308,12 @@ class ModelSpec:
                 "v_pref": [float(x) for x in self.v_pref_interval],
                 "radius": [float(x) for x in self.radius_interval],
             },
-            "static_geometry": {"walls": self.wall_encoding, "wall_radius": self.wall_radius},
+            "static_geometry": {
+                "walls": self.wall_encoding,
+                "wall_radius": self.wall_radius,
+                "wall_points": self.wall_points,
+                "wall_spacing": self.wall_spacing,
+            },
         }
 
     def to_json(self) -> str:
@@ -326,7 +359,7 @@ class ModelSpec:
                 raise ValueError(f"model spec: {exc}") from None
         ranges = _ranges(d.get("ranges") if version >= 2 else None)
         if version >= 3:
-            ranges.update(_static_geometry(_require(d, "static_geometry", dict)))
+            ranges.update(_static_geometry(_require(d, "static_geometry", dict), version))
         state = _require(d, "state", dict)
         state_name = _require(state, "name", str, "model spec 'state'")
         spec = StateSpec.from_dict(state)

@@ -266,7 +266,7 @@ class Planner:
             histories=hist,
             rows=self.spec.fixed_obstacles,
             cache=self._feeds,
-            wall_radius=self.spec.wall_radius,
+            wall_rows=self.spec.wall_rows,
         )
 
     def _run(self, feed: dict[str, np.ndarray]) -> list[np.ndarray]:

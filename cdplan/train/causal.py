@@ -26,11 +26,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdplan.runtime import (
+    NEAREST_POINT,
     OBSTACLE_DIM,
     ROBOT_DIM,
     HistoryBuffer,
     Observation,
     StateSpec,
+    WallRows,
     write_observation,
 )
 
@@ -53,13 +55,18 @@ def history_buffer(spec: StateSpec) -> HistoryBuffer:
 
 
 def causal_state(
-    spec: StateSpec, obs: Observation, buf: HistoryBuffer, max_obstacles: int
+    spec: StateSpec,
+    obs: Observation,
+    buf: HistoryBuffer,
+    max_obstacles: int,
+    *,
+    wall_rows: WallRows = NEAREST_POINT,
 ) -> CausalArrays:
     """C_t of the tick whose observation is ``obs``; ``buf`` holds the ticks before it.
 
     Calls ``buf.begin(obs)`` (first-tick rule); the caller pushes ``(obs, v_t)`` after deciding.
     Rows are written by :func:`cdplan.runtime.write_observation` in the world frame (module
-    docstring, "Frame").
+    docstring, "Frame"), walls as ``wall_rows`` says (the decision module's).
     """
     buf.begin(obs)
     n_l = len(spec.state_lags)
@@ -73,7 +80,7 @@ def causal_state(
                 f"obstacles: expected at most max_obstacles = {max_obstacles} rows, "
                 f"got {s.n_obstacles}"
             )
-        write_observation(robot[i], obst[i], mask[i], s, None)
+        write_observation(robot[i], obst[i], mask[i], s, None, wall_rows=wall_rows)
     actions = np.zeros((len(spec.action_lags), 2), dtype=np.float32)
     for j, m in enumerate(spec.action_lags):
         actions[j] = buf.past_action(m)

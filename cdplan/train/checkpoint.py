@@ -92,6 +92,7 @@ def load_decision_module(path: str | os.PathLike) -> DecisionModule:
         dt=float(m["dt"]),
         gamma=float(m["gamma"]),
         reward=m.get("reward"),  # absent in checkpoints written before the reward constants
+        wall_rows=m.get("wall_rows"),  # absent: one nearest-point row per wall
     )
     module.value.load_state_dict(d["value_state"])
     module.eval()

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cdplan._scenarios import SCENARIOS
-from cdplan.runtime import STATE_VARIANTS
+from cdplan.runtime import STATE_VARIANTS, WallRows
 
 #: The value-network backbones of :mod:`cdplan.train.backbones` (kept here, torch-free).
 BACKBONES = ("lstm-rl", "sarl", "crit-lstm")
@@ -207,6 +207,13 @@ class TrainConfig:
         "RL episodes the learning-rate anneal spans, after which it stays at --rl-lr-final; "
         "0 = all of them (an extended run keeps its source's span: `cdplan train --extend-from`)",
     )
+    wall_points: int = _f(
+        1,
+        "obstacle rows per wall segment the planner sees: its nearest point and (k - 1) / 2 "
+        "points on each side along it, --wall-spacing apart (odd; 1 = the nearest point alone, "
+        "every model before spec format 4; recorded in the model spec)",
+    )
+    wall_spacing: float = _f(0.25, "spacing (m) of a wall's rows along it, with --wall-points > 1")
     progress_kappa: float = _f(
         0.0,
         "progress term (per m, not in the paper): potential-based shaping "
@@ -288,6 +295,14 @@ class TrainConfig:
             raise ValueError(f"optimizer: expected 'sgd' or 'adam', got {self.optimizer!r}")
         if not (math.isfinite(self.rl_lr_final) and 0 <= self.rl_lr_final <= 1):
             raise ValueError(f"rl_lr_final: expected a value in [0, 1], got {self.rl_lr_final}")
+        if isinstance(self.wall_points, bool) or not isinstance(self.wall_points, int):
+            raise ValueError(f"wall_points: expected an odd integer >= 1, got {self.wall_points!r}")
+        if self.wall_points < 1 or self.wall_points % 2 == 0:
+            raise ValueError(f"wall_points: expected an odd integer >= 1, got {self.wall_points}")
+        if not (math.isfinite(self.wall_spacing) and self.wall_spacing > 0):
+            raise ValueError(
+                f"wall_spacing: expected a finite value > 0 (m), got {self.wall_spacing}"
+            )
         if not (math.isfinite(self.progress_kappa) and self.progress_kappa >= 0):
             raise ValueError(
                 f"progress_kappa: expected a finite value >= 0, got {self.progress_kappa}"
@@ -341,8 +356,13 @@ class TrainConfig:
         if self.scenario == MIX:
             from .mix import mix_rows
 
-            return mix_rows(self.scenario_mix)
+            return mix_rows(self.scenario_mix, wall_points=self.wall_points)
         return max(self.obstacles_high, 1)
+
+    @property
+    def wall_rows(self) -> WallRows:
+        """How the planner sees each wall (``wall_points``, ``wall_spacing``; radius 0)."""
+        return WallRows(points=self.wall_points, spacing=self.wall_spacing)
 
     def epsilon(self, episode: int) -> float:
         """Exploration probability of RL episode ``episode`` (0-based), linear decay."""

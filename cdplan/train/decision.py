@@ -20,15 +20,19 @@ lags taken from :class:`cdplan.runtime.HistoryBuffer` (see :mod:`cdplan.train.ca
 
 from __future__ import annotations
 
+import dataclasses
+
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from cdplan.runtime import (
     DEFAULT_REWARD,
+    NEAREST_POINT,
     OUTPUT_NAMES,
     ROBOT_V_PREF,
     RewardConstants,
+    WallRows,
     discount,
     graph_input_names,
     state_spec,
@@ -64,6 +68,7 @@ class DecisionModule(nn.Module):
         dt: float = 0.25,
         gamma: float = 0.9,
         reward: RewardConstants | dict | None = None,
+        wall_rows: WallRows | dict | None = None,
     ):
         super().__init__()
         if not dt > 0:
@@ -84,6 +89,16 @@ class DecisionModule(nn.Module):
                 f"reward: expected a RewardConstants, a dict or None, got {type(reward).__name__}"
             )
         self.reward = reward
+        if wall_rows is None:
+            wall_rows = NEAREST_POINT
+        elif isinstance(wall_rows, dict):
+            wall_rows = WallRows(**wall_rows)
+        elif not isinstance(wall_rows, WallRows):
+            raise ValueError(
+                f"wall_rows: expected a WallRows, a dict or None, got {type(wall_rows).__name__}"
+            )
+        #: How the module's inputs show walls (packing only: the graph sees obstacle rows).
+        self.wall_rows = wall_rows
         self.value = ValueNetwork(backbone=backbone, spec=self.spec)
         self.input_names = list(graph_input_names(self.spec))
         self.output_names = list(OUTPUT_NAMES)
@@ -106,6 +121,12 @@ class DecisionModule(nn.Module):
             "dt": self.dt,
             "gamma": self.gamma,
             "reward": self.reward.to_dict(),
+            # only when not the default, so configs of earlier modules read as before
+            **(
+                {"wall_rows": dataclasses.asdict(self.wall_rows)}
+                if self.wall_rows != NEAREST_POINT
+                else {}
+            ),
         }
 
     def reapply_constraints(self) -> None:

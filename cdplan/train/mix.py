@@ -11,7 +11,7 @@ same fixed, seeded mixed set at every validation. Other scenarios are unchanged:
 the config's obstacle range.
 
 Lockstep groups mix families freely: every env of a mix run pads its observation to the mix's
-largest row count (:func:`mix_rows`: pedestrians + pillars + nearest-point wall rows) and wall
+largest row count (:func:`mix_rows`: pedestrians + pillars + wall rows) and wall
 count (:func:`mix_walls`), so every state of a group has one shape. Imports the simulator
 (numpy, gymnasium, RVO2), not torch.
 """
@@ -39,14 +39,15 @@ def mix_walls(mix: Sequence[MixEntry]) -> int:
     return max((WALLS_PER_SCENARIO.get(name, 0) for name, *_ in mix), default=0)
 
 
-def mix_rows(mix: Sequence[MixEntry]) -> int:
+def mix_rows(mix: Sequence[MixEntry], *, wall_points: int = 1) -> int:
     """The most obstacle rows an observation of any entry fills (>= 1): its largest count
-    (times the patches in long-route), plus pillars, plus one nearest-point row per wall
-    (:func:`cdplan.runtime.pack_inputs`). 20 for :data:`cdplan.train.config.DEFAULT_MIX`."""
+    (times the patches in long-route), plus pillars, plus ``wall_points`` rows per wall
+    (:func:`cdplan.runtime.pack_inputs`). 20 for :data:`cdplan.train.config.DEFAULT_MIX`
+    with one row per wall."""
     from cdplan.sim.env import WALLS_PER_SCENARIO, padding_for
 
     rows = [
-        padding_for(name, (low, high)) + WALLS_PER_SCENARIO.get(name, 0)
+        padding_for(name, (low, high)) + wall_points * WALLS_PER_SCENARIO.get(name, 0)
         for name, _w, low, high in mix
     ]
     return max([1, *rows])

@@ -105,6 +105,7 @@ def run_group(
         raise ValueError(f"cases: expected at most {len(envs)} (the env count), got {n}")
     spec = module.spec if module is not None else _spec_of(cfg)
     m_max = cfg.max_obstacles
+    walls = cfg.wall_rows if module is None else module.wall_rows
     unit = unit_action_set()
     policies: list[ORCAPolicy] = []  # with a demonstrator: one per env
     if demonstrator is not None:
@@ -128,7 +129,7 @@ def run_group(
     while active:
         if record:
             for i in active:
-                states[i].append(causal_state(spec, obs[i], bufs[i], m_max))
+                states[i].append(causal_state(spec, obs[i], bufs[i], m_max, wall_rows=walls))
                 goal_d[i].append(_goal_distance(obs[i]))
         else:
             for i in active:
@@ -152,7 +153,7 @@ def run_group(
             obs[i] = as_observation(o)
             if term or trunc:
                 if record:
-                    states[i].append(causal_state(spec, obs[i], bufs[i], m_max))
+                    states[i].append(causal_state(spec, obs[i], bufs[i], m_max, wall_rows=walls))
                     goal_d[i].append(_goal_distance(obs[i]))
                 results[i] = EpisodeResult(
                     case_index=int(case_indices[i]),
@@ -202,7 +203,9 @@ def _decide(
     """Greedy velocities [n, 2] (float64, world frame) for a batch of observations: the
     module's ``velocity`` output, packed exactly as :class:`cdplan.runtime.Planner` packs
     (``next_vel``: the oracle look-ahead's next obstacle velocities, or None)."""
-    feed = pack_inputs(module.spec, obs_list, histories=bufs, rows=m_max)
+    feed = pack_inputs(
+        module.spec, obs_list, histories=bufs, rows=m_max, wall_rows=module.wall_rows
+    )
     inputs = (torch.from_numpy(x) for x in feed.values())
     _, _, velocity = module.decide(*inputs, next_obstacle_velocity=next_vel)
     return velocity.numpy().astype(np.float64)

@@ -117,6 +117,7 @@ class _Run:
             dt=cfg.time_step,
             gamma=cfg.gamma,
             reward=reward_constants(cfg),
+            wall_rows=cfg.wall_rows,
         )
         self.module.eval()
         self.value = self.module.value

@@ -48,7 +48,7 @@ def test_metadata_holds_the_versioned_spec(causal):
     onnx.checker.check_model(model, full_check=True)
     meta = {p.key: p.value for p in model.metadata_props}
     d = json.loads(meta[METADATA_KEY])
-    assert d["format_version"] == 3 and d["backbone"] == "lstm-rl"
+    assert d["format_version"] == 4 and d["backbone"] == "lstm-rl"
     assert d["reward"] == {
         "success_reward": 1.0,
         "collision_penalty": -0.25,
@@ -217,3 +217,44 @@ def test_the_reward_constants_travel_to_the_model_spec(tmp_path):
     assert loaded.reward == custom
     spec = export_onnx(loaded, tmp_path / "m.onnx")
     assert spec.reward == custom and Planner.load(tmp_path / "m.onnx").spec.reward == custom
+
+
+def test_the_wall_rows_travel_to_the_model_spec_and_the_planner_packs_them(tmp_path):
+    from cdplan.runtime import NEAREST_POINT, Observation, WallRows, obstacle_rows
+    from cdplan.train.checkpoint import load_decision_module, model_payload, save_torch_atomic
+
+    walls = WallRows(points=3, spacing=0.3)
+    module = DecisionModule(backbone="lstm-rl", state="causal", wall_rows=walls)
+    assert module.config()["wall_rows"] == {"radius": 0.0, "points": 3, "spacing": 0.3}
+    assert "wall_rows" not in _module().config()  # the default reads as before
+    save_torch_atomic(tmp_path / "model.pt", model_payload(module, {}))
+    assert load_decision_module(tmp_path / "model.pt").wall_rows == walls
+    spec = export_onnx(module, tmp_path / "m.onnx")
+    planner = Planner.load(tmp_path / "m.onnx")
+    assert spec.wall_rows == walls and planner.spec.wall_rows == walls
+    o = Observation.create(
+        robot_pos=[0.5, -0.5],
+        robot_vel=[0.1, 0.0],
+        goal=[0.5, 3.5],
+        obstacles=[[1.0, 1.5, 0.0, -0.5, 0.3]],
+        walls=[[-2.0, 1.0, 2.0, 1.0], [3.0, -3.0, 3.0, 3.0]],
+    )
+    as_rows = Observation.create(
+        robot_pos=o.robot_pos,
+        robot_vel=o.robot_vel,
+        goal=o.goal,
+        obstacles=obstacle_rows(o, wall_rows=walls),
+    )
+    twin = Planner.load(tmp_path / "m.onnx")
+    np.testing.assert_array_equal(
+        planner.step(o, return_q=True).q, twin.step(as_rows, return_q=True).q
+    )
+    assert (
+        obstacle_rows(o, wall_rows=walls).shape[0]
+        == 1 + 2 * 3
+        != obstacle_rows(o, wall_rows=NEAREST_POINT).shape[0]
+    )
+    with pytest.raises(
+        ValueError, match=re.escape("wall_rows: expected a WallRows, a dict or None")
+    ):
+        DecisionModule(backbone="lstm-rl", state="causal", wall_rows=3)

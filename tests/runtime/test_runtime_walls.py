@@ -1,4 +1,4 @@
-"""Walls in the observation contract: validation, layouts, nearest-point rows, spec version 3."""
+"""Walls in the observation contract: validation, layouts, wall rows, spec versions 3 and 4."""
 
 from __future__ import annotations
 
@@ -9,14 +9,19 @@ import numpy as np
 import pytest
 
 from cdplan.runtime import (
+    NEAREST_POINT,
     OBSERVATION_KEYS,
     WALL_RADIUS,
     ModelSpec,
     Observation,
     Planner,
+    WallRows,
     as_observation,
     nearest_wall_points,
     obstacle_rows,
+    pack_inputs,
+    sampled_wall_points,
+    state_spec,
 )
 
 WALLS = np.array([[-2.0, 1.0, 2.0, 1.0], [3.0, -3.0, 3.0, 3.0]])
@@ -72,6 +77,47 @@ def test_nearest_points_lie_on_the_segments():
     np.testing.assert_allclose(rows[2:], [[0.5, 1.0, 0, 0, WALL_RADIUS], [3.0, -0.5, 0, 0, 0]])
 
 
+def test_sampled_wall_points_run_along_each_wall_clipped_to_its_ends():
+    walls = np.array([[-2.0, 1.0, 2.0, 1.0], [3.0, -3.0, 3.0, 3.0], [1.0, 1.0, 1.0, 1.0]])
+    q = sampled_wall_points(np.array([1.9, 0.0]), walls, 5, 0.25).reshape(3, 5, 2)
+    np.testing.assert_allclose(q[0], [[1.4, 1], [1.65, 1], [1.9, 1], [2, 1], [2, 1]])
+    np.testing.assert_allclose(q[1], [[3, -0.5], [3, -0.25], [3, 0], [3, 0.25], [3, 0.5]])
+    np.testing.assert_allclose(q[2], np.ones((5, 2)))  # a zero-length wall: its one point
+    np.testing.assert_array_equal(  # the middle point of each wall is its nearest point
+        q[:, 2], nearest_wall_points(np.array([1.9, 0.0]), walls)
+    )
+    np.testing.assert_array_equal(
+        sampled_wall_points(np.array([1.9, 0.0]), walls, 1, 0.25),
+        nearest_wall_points(np.array([1.9, 0.0]), walls),
+    )
+
+
+def test_wall_rows_fill_k_rows_per_wall_wall_by_wall():
+    o = _obs()
+    rows = obstacle_rows(o, wall_rows=WallRows(points=3, spacing=0.5, radius=0.1))
+    assert rows.shape == (2 + 2 * 3, 5)
+    np.testing.assert_allclose(rows[2:5, :2], [[0.0, 1.0], [0.5, 1.0], [1.0, 1.0]])
+    assert (rows[2:, 2:4] == 0).all() and (rows[2:, 4] == 0.1).all()
+    feed = pack_inputs(state_spec("noncausal"), [o], wall_rows=WallRows(points=3))
+    assert feed["obstacles"].shape == (1, 8, 5) and feed["obstacle_mask"].sum() == 8
+    assert obstacle_rows(o, wall_rows=NEAREST_POINT).shape == (4, 5)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"points": 4}, "wall points: expected an odd integer >= 1, got 4"),
+        ({"points": 0}, "wall points: expected an odd integer >= 1, got 0"),
+        ({"points": True}, "wall points: expected an odd integer >= 1, got True"),
+        ({"spacing": -0.1}, "wall spacing: expected a finite number > 0 (m), got -0.1"),
+        ({"radius": float("nan")}, "wall radius: expected a finite number >= 0, got nan"),
+    ],
+)
+def test_bad_wall_rows_are_refused(kwargs, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        WallRows(**kwargs)
+
+
 def _as_rows(o: Observation) -> Observation:
     """The same tick with the walls written out as nearest-point obstacle rows."""
     return Observation.create(
@@ -103,12 +149,29 @@ def _spec_dict() -> dict:
     return json.loads(Planner.load("lstm-rl").spec.to_json())
 
 
-def test_format_3_records_the_wall_encoding():
+def test_format_4_records_the_wall_encoding():
     d = _spec_dict()
-    assert d["format_version"] == 3
-    assert d["static_geometry"] == {"walls": "nearest-point-rows", "wall_radius": 0.0}
-    d["static_geometry"]["wall_radius"] = 0.05
-    assert ModelSpec.from_dict(d).wall_radius == 0.05
+    assert d["format_version"] == 4
+    assert d["static_geometry"] == {
+        "walls": "nearest-point-rows",
+        "wall_radius": 0.0,
+        "wall_points": 1,
+        "wall_spacing": 0.25,
+    }
+    d["static_geometry"].update(wall_radius=0.05, wall_points=5, wall_spacing=0.3)
+    spec = ModelSpec.from_dict(d)
+    assert spec.wall_rows == WallRows(radius=0.05, points=5, spacing=0.3)
+    assert ModelSpec.from_json(spec.to_json()) == spec
+
+
+def test_format_3_files_see_one_nearest_point_per_wall():
+    d = _spec_dict()
+    d["format_version"] = 3
+    d["static_geometry"] = {"walls": "nearest-point-rows", "wall_radius": 0.0}
+    assert ModelSpec.from_dict(d).wall_rows == NEAREST_POINT
+    d["static_geometry"]["wall_points"] = 3
+    with pytest.raises(ValueError, match=re.escape("unknown fields ['wall_points']")):
+        ModelSpec.from_dict(d)
 
 
 @pytest.mark.parametrize(
@@ -119,7 +182,13 @@ def test_format_3_records_the_wall_encoding():
             "field 'walls' expected one of ['nearest-point-rows'], got 'encoder'",
         ),
         ({"wall_radius": -1.0}, "'wall_radius' expected a finite number >= 0, got -1.0"),
-        ({"thickness": 1}, "unknown fields ['thickness'] (known: walls, wall_radius)"),
+        (
+            {"thickness": 1},
+            "unknown fields ['thickness'] (known: walls, wall_radius, wall_points, wall_spacing)",
+        ),
+        ({"wall_points": 2}, "static_geometry: wall points: expected an odd integer >= 1, got 2"),
+        ({"wall_points": 1.0}, "field 'wall_points' expected int, got 1.0"),
+        ({"wall_spacing": 0}, "wall spacing: expected a finite number > 0 (m), got 0.0"),
     ],
 )
 def test_bad_static_geometry_is_refused(change, message):
@@ -136,7 +205,7 @@ def test_format_3_needs_the_block_and_format_2_gets_the_default():
         ModelSpec.from_dict(d)
     d["format_version"] = 2
     assert ModelSpec.from_dict(d) == ModelSpec.from_dict(
-        {**d, "format_version": 3, "static_geometry": block}
+        {**d, "format_version": 4, "static_geometry": block}
     )
     with pytest.raises(ValueError, match=re.escape("unknown fields ['static_geometry']")):
         ModelSpec.from_dict({**d, "static_geometry": block})

@@ -36,6 +36,8 @@ NEW_DEFAULTS = {
     "icarl_warmup_episodes": 0,
     "icarl_ramp_episodes": 0,
     "rl_lr_anneal_episodes": 0,
+    "wall_points": 1,
+    "wall_spacing": 0.25,
 }
 #: The presets as they were before the experiment options existed (dumped from ``preset(name)
 #: .to_dict()`` then).

@@ -213,6 +213,37 @@ def test_a_lockstep_group_mixes_families():
     assert [r.case_index for r in demos] == [0, 1, 2, 3]
 
 
+def test_wall_points_give_each_wall_k_rows_in_the_states_and_the_decisions():
+    cfg = CFG.replace(time_limit=2.0, wall_points=3, wall_spacing=0.4)
+    assert cfg.max_obstacles == mix_rows(SMOKE_MIX, wall_points=3) == 9  # pillars 3 + 6 still
+    assert preset("mix", wall_points=5).max_obstacles == 20  # corridor: 10 + 5 x 2
+    walled = [c for c in training_cases(cfg, "train", 0, 40) if c.walls][:2]
+    assert walled, "the smoke mix draws corridor or doorway cases"
+    envs = make_envs(cfg, 2)
+    torch.manual_seed(0)
+    module = DecisionModule(backbone=cfg.backbone, state=cfg.state, wall_rows=cfg.wall_rows)
+    results = run_group(envs, walled, range(len(walled)), cfg, module=module)
+    for case, r in zip(walled, results, strict=True):
+        first = r.states[0]
+        assert first.mask[0].sum() == case.n_obstacles + case.n_pillars + 3 * len(case.walls)
+        rows = first.obstacles[0, case.n_obstacles + case.n_pillars :][: 3 * len(case.walls)]
+        gaps = np.hypot(*np.diff(rows[:3, :2], axis=0).T)  # along the first wall, 0.4 m apart
+        assert np.all((gaps < 0.4 + 1e-5) & (gaps >= 0.0))
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"wall_points": 2}, "wall_points: expected an odd integer >= 1, got 2"),
+        ({"wall_points": 1.5}, "wall_points: expected an odd integer >= 1, got 1.5"),
+        ({"wall_spacing": 0.0}, "wall_spacing: expected a finite value > 0 (m), got 0.0"),
+    ],
+)
+def test_bad_wall_rows_options_are_refused(change, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        preset("mix-smoke", **change)
+
+
 # -- a run -------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def unbroken(tmp_path_factory):
