@@ -72,7 +72,8 @@ class WallRows:
 
     ``radius`` (m, >= 0) of each row; ``points`` (odd, >= 1) rows per wall: the nearest point
     and ``(points - 1) / 2`` points on each side of it, ``spacing`` m (> 0) apart along the
-    segment. ``ValueError`` naming the field for a bad value.
+    segment. ``ValueError`` naming the field (as the spec's ``static_geometry`` and
+    ``cdplan train`` name it: ``wall_radius``, ``wall_points``, ``wall_spacing``).
     """
 
     radius: float = WALL_RADIUS
@@ -81,13 +82,13 @@ class WallRows:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.radius) and self.radius >= 0):
-            raise ValueError(f"wall radius: expected a finite number >= 0, got {self.radius}")
+            raise ValueError(f"wall_radius: expected a finite number >= 0, got {self.radius}")
         if isinstance(self.points, bool) or not isinstance(self.points, int):
-            raise ValueError(f"wall points: expected an odd integer >= 1, got {self.points!r}")
+            raise ValueError(f"wall_points: expected an odd integer >= 1, got {self.points!r}")
         if self.points < 1 or self.points % 2 == 0:
-            raise ValueError(f"wall points: expected an odd integer >= 1, got {self.points}")
+            raise ValueError(f"wall_points: expected an odd integer >= 1, got {self.points}")
         if not (math.isfinite(self.spacing) and self.spacing > 0):
-            raise ValueError(f"wall spacing: expected a finite number > 0 (m), got {self.spacing}")
+            raise ValueError(f"wall_spacing: expected a finite number > 0 (m), got {self.spacing}")
 
 
 #: One row per wall, its nearest point, radius 0 (every graph before spec format 4).

@@ -295,14 +295,7 @@ class TrainConfig:
             raise ValueError(f"optimizer: expected 'sgd' or 'adam', got {self.optimizer!r}")
         if not (math.isfinite(self.rl_lr_final) and 0 <= self.rl_lr_final <= 1):
             raise ValueError(f"rl_lr_final: expected a value in [0, 1], got {self.rl_lr_final}")
-        if isinstance(self.wall_points, bool) or not isinstance(self.wall_points, int):
-            raise ValueError(f"wall_points: expected an odd integer >= 1, got {self.wall_points!r}")
-        if self.wall_points < 1 or self.wall_points % 2 == 0:
-            raise ValueError(f"wall_points: expected an odd integer >= 1, got {self.wall_points}")
-        if not (math.isfinite(self.wall_spacing) and self.wall_spacing > 0):
-            raise ValueError(
-                f"wall_spacing: expected a finite value > 0 (m), got {self.wall_spacing}"
-            )
+        self.wall_rows  # noqa: B018 - WallRows checks wall_points and wall_spacing
         if not (math.isfinite(self.progress_kappa) and self.progress_kappa >= 0):
             raise ValueError(
                 f"progress_kappa: expected a finite value >= 0, got {self.progress_kappa}"

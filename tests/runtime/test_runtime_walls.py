@@ -106,11 +106,11 @@ def test_wall_rows_fill_k_rows_per_wall_wall_by_wall():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"points": 4}, "wall points: expected an odd integer >= 1, got 4"),
-        ({"points": 0}, "wall points: expected an odd integer >= 1, got 0"),
-        ({"points": True}, "wall points: expected an odd integer >= 1, got True"),
-        ({"spacing": -0.1}, "wall spacing: expected a finite number > 0 (m), got -0.1"),
-        ({"radius": float("nan")}, "wall radius: expected a finite number >= 0, got nan"),
+        ({"points": 4}, "wall_points: expected an odd integer >= 1, got 4"),
+        ({"points": 0}, "wall_points: expected an odd integer >= 1, got 0"),
+        ({"points": True}, "wall_points: expected an odd integer >= 1, got True"),
+        ({"spacing": -0.1}, "wall_spacing: expected a finite number > 0 (m), got -0.1"),
+        ({"radius": float("nan")}, "wall_radius: expected a finite number >= 0, got nan"),
     ],
 )
 def test_bad_wall_rows_are_refused(kwargs, message):
@@ -186,9 +186,9 @@ def test_format_3_files_see_one_nearest_point_per_wall():
             {"thickness": 1},
             "unknown fields ['thickness'] (known: walls, wall_radius, wall_points, wall_spacing)",
         ),
-        ({"wall_points": 2}, "static_geometry: wall points: expected an odd integer >= 1, got 2"),
+        ({"wall_points": 2}, "static_geometry: wall_points: expected an odd integer >= 1, got 2"),
         ({"wall_points": 1.0}, "field 'wall_points' expected int, got 1.0"),
-        ({"wall_spacing": 0}, "wall spacing: expected a finite number > 0 (m), got 0.0"),
+        ({"wall_spacing": 0}, "wall_spacing: expected a finite number > 0 (m), got 0.0"),
     ],
 )
 def test_bad_static_geometry_is_refused(change, message):

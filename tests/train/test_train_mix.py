@@ -236,7 +236,7 @@ def test_wall_points_give_each_wall_k_rows_in_the_states_and_the_decisions():
     [
         ({"wall_points": 2}, "wall_points: expected an odd integer >= 1, got 2"),
         ({"wall_points": 1.5}, "wall_points: expected an odd integer >= 1, got 1.5"),
-        ({"wall_spacing": 0.0}, "wall_spacing: expected a finite value > 0 (m), got 0.0"),
+        ({"wall_spacing": 0.0}, "wall_spacing: expected a finite number > 0 (m), got 0.0"),
     ],
 )
 def test_bad_wall_rows_options_are_refused(change, message):
