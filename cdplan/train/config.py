@@ -8,7 +8,7 @@ Presets: ``fast`` (the default, minutes: 2500 episodes with Adam, 12 SGD batches
 stored timeouts and an annealed learning rate), ``paper`` (N_e = 2000, section 6.1 values),
 ``long`` (``paper`` continued to 4000 episodes, same exploration schedule), ``crowdnav``
 (CrowdNav's 10000-episode schedule and 3000-episode imitation), ``smoke`` (seconds, for tests
-and CI); ``mix`` (``fast``'s settings with 4000 episodes on the scenario mix
+and CI); ``mix`` (``fast``'s settings with 8000 episodes on the scenario mix
 :data:`DEFAULT_MIX`) and ``mix-smoke`` (``smoke`` on :data:`SMOKE_MIX`).
 """
 
@@ -36,11 +36,13 @@ ICARL_GROUPS = (3, 6)
 MIX = "mix"
 #: One mix entry: (scenario family, weight, fewest obstacles, most obstacles), counts inclusive.
 MixEntry = tuple[str, float, int, int]
-#: The ``mix`` preset's distribution (docs/training.md, "Training on the mix"): the arena keeps
-#: 55 % of the episodes (the paper's circle-crossing 1-10 alone 30 %) so it must not get worse;
-#: open (0 pedestrians included: empty space), pillars, corridor and doorway teach the static
-#: geometry; circle-crossing 11-20 the denser crowds. Long routes stay out (episodes too long;
-#: the far-goal carrot of docs/runtime.md serves them).
+#: The ``mix`` preset's distribution (docs/training.md, "Training on the mix"; weights are
+#: relative, 1.1 in all): the arena keeps half of the episodes (the paper's circle-crossing 1-10
+#: alone 27 %) so it must not get worse; open, pillars, corridor and doorway teach the static
+#: geometry; circle-crossing 11-20 the denser crowds; ``open`` with 0 pedestrians (9 % on its
+#: own, 10 % with the 0 of ``open 0-10``) the value of empty space, without which the planners
+#: drove crooked in open space (docs/training.md, "Longer mix runs"). Long routes stay out
+#: (episodes too long; the far-goal carrot of docs/runtime.md serves them).
 DEFAULT_MIX: tuple[MixEntry, ...] = (
     ("circle-crossing", 0.30, 1, 10),
     ("square-crossing", 0.15, 1, 10),
@@ -49,6 +51,7 @@ DEFAULT_MIX: tuple[MixEntry, ...] = (
     ("corridor", 0.10, 1, 10),
     ("doorway", 0.10, 1, 10),
     ("circle-crossing", 0.10, 11, 20),
+    ("open", 0.10, 0, 0),
 )
 #: :data:`DEFAULT_MIX` with small counts (the ``mix-smoke`` preset, tests).
 SMOKE_MIX: tuple[MixEntry, ...] = tuple(
@@ -482,8 +485,10 @@ PRESETS: dict[str, dict[str, Any]] = {
 # first 800): the arena families get 55 % of them, so the arena keeps ~2200 episodes.
 PRESETS["mix"] = {
     **PRESETS["fast"],
-    "rl_episodes": 4000,
-    "epsilon_decay": 800 / 4000,
+    "rl_episodes": 8000,
+    "epsilon_decay": 800 / 8000,
+    # the anneal of 4000-episode runs, then held (as those runs extended to 8000)
+    "rl_lr_anneal_episodes": 4000,
     "scenario": MIX,
     "scenario_mix": DEFAULT_MIX,
 }

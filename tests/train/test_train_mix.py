@@ -41,9 +41,12 @@ CFG = preset(
 def test_mix_presets_and_their_distribution():
     cfg = preset("mix")
     assert cfg.scenario == "mix" and cfg.scenario_mix == DEFAULT_MIX
-    # the fast preset's settings, 4000 episodes, epsilon over the first 800
-    assert cfg == preset("fast", rl_episodes=4000, epsilon_decay=0.2, scenario="mix")
-    assert math.isclose(sum(w for _n, w, _lo, _hi in DEFAULT_MIX), 1.0)
+    # the fast preset's settings, 8000 episodes, epsilon over the first 800, anneal over 4000
+    assert cfg == preset(
+        "fast", rl_episodes=8000, epsilon_decay=0.1, rl_lr_anneal_episodes=4000, scenario="mix"
+    )
+    assert math.isclose(sum(w for _n, w, _lo, _hi in DEFAULT_MIX), 1.1)
+    assert ("open", 0.10, 0, 0) in DEFAULT_MIX  # empty space on its own
     assert {n for n, *_ in DEFAULT_MIX} == {
         "circle-crossing",
         "square-crossing",
@@ -136,16 +139,22 @@ def test_the_draw_is_seeded_and_follows_the_weights():
     assert draws == [draw_entry(DEFAULT_MIX, 0, "train", i) for i in range(n)]
     assert draws != [draw_entry(DEFAULT_MIX, 1, "train", i) for i in range(n)]
     assert draws[:50] != [draw_entry(DEFAULT_MIX, 0, "val", i) for i in range(50)]
-    # each draw belongs to an entry (the two circle-crossing entries split at 10 / 11)
-    per_entry: Counter[int] = Counter()
-    for name, count in draws:
-        (k,) = [
-            k for k, (m, _w, lo, hi) in enumerate(DEFAULT_MIX) if m == name and lo <= count <= hi
-        ]
-        per_entry[k] += 1
-    for k, (_m, w, _lo, _hi) in enumerate(DEFAULT_MIX):
-        sigma = math.sqrt(n * w * (1 - w))
-        assert abs(per_entry[k] - n * w) < 5 * sigma, (k, per_entry[k])
+    # each (family, count) is drawn with the summed probability of the entries that hold it
+    # (weight share / counts in the entry's range; open 0 is in two entries)
+    total = sum(w for _m, w, _lo, _hi in DEFAULT_MIX)
+    expected: Counter[tuple[str, int]] = Counter()
+    for m, w, lo, hi in DEFAULT_MIX:
+        for c in range(lo, hi + 1):
+            expected[(m, c)] += w / total / (hi - lo + 1)
+    got = Counter(draws)
+    assert set(got) <= set(expected)
+    for key in {("open", 0)} | {(m, lo) for m, _w, lo, _hi in DEFAULT_MIX}:
+        q = expected[key]
+        assert abs(got[key] - n * q) < 5 * math.sqrt(n * q * (1 - q)), (key, got[key])
+    by_family = Counter(m for m, _c in draws)
+    for family in {m for m, *_ in DEFAULT_MIX}:
+        q = sum(p for (m, _c), p in expected.items() if m == family)
+        assert abs(by_family[family] - n * q) < 5 * math.sqrt(n * q * (1 - q)), family
     counts = {c for name, c in draws if name == "open"}
     assert counts == set(range(0, 11))  # empty open space included
 
