@@ -133,18 +133,21 @@ def sampled_wall_points(point: np.ndarray, walls: np.ndarray, points: int, spaci
     (2,) and the points ``j * spacing`` m from it along the segment, j = -(points - 1) / 2 ..
     (points - 1) / 2 in order, clipped to the segment (:class:`WallRows`). ``points`` 1 is
     :func:`nearest_wall_points`."""
+    near = nearest_wall_points(point, walls)
     if points == 1:
-        return nearest_wall_points(point, walls)
+        return near
     a = walls[:, 0:2]
     ab = walls[:, 2:4] - a
     length = np.hypot(ab[:, 0], ab[:, 1])
     unit = np.zeros_like(ab)
     np.divide(ab, length[:, None], out=unit, where=length[:, None] > 0.0)
-    along = np.einsum("ij,ij->i", point - a, unit)  # arc position of the nearest point (m)
+    along = np.hypot(*(near - a).T)  # arc position of the nearest point (m)
     half = (points - 1) // 2
     offsets = spacing * np.arange(-half, half + 1, dtype=np.float64)
-    s = np.clip(np.clip(along, 0.0, length)[:, None] + offsets[None, :], 0.0, length[:, None])
-    return (a[:, None, :] + unit[:, None, :] * s[..., None]).reshape(-1, 2)
+    s = np.clip(along[:, None] + offsets[None, :], 0.0, length[:, None])
+    out = a[:, None, :] + unit[:, None, :] * s[..., None]
+    out[:, half] = near  # the middle row is the nearest point itself, bit for bit
+    return out.reshape(-1, 2)
 
 
 def obstacle_rows(obs: Observation, *, wall_rows: WallRows = NEAREST_POINT) -> np.ndarray:

@@ -64,6 +64,7 @@ Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass, field
@@ -267,9 +268,10 @@ class ModelSpec:
     def input_names(self) -> tuple[str, ...]:
         return graph_input_names(self.state)
 
-    @property
+    @functools.cached_property
     def wall_rows(self) -> WallRows:
-        """How the graph sees each wall (what :func:`cdplan.runtime.pack_inputs` takes)."""
+        """How the graph sees each wall (what :func:`cdplan.runtime.pack_inputs` takes; built
+        once, the planner packs with it every tick)."""
         return WallRows(radius=self.wall_radius, points=self.wall_points, spacing=self.wall_spacing)
 
     @property

@@ -481,8 +481,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "time_limit": 12.0,
     },
 }
-# The scenario mix on the fast preset's settings, with 4000 episodes (epsilon still over the
-# first 800): the arena families get 55 % of them, so the arena keeps ~2200 episodes.
+# The scenario mix on the fast preset's settings, with 8000 episodes (epsilon still over the
+# first 800): the arena families get half of them, so the arena keeps ~4000 episodes.
 PRESETS["mix"] = {
     **PRESETS["fast"],
     "rl_episodes": 8000,
