@@ -1,14 +1,19 @@
-"""The bundled planners' decisions on recorded simulator ticks are pinned (golden fixture).
+"""Shipped planners' decisions on recorded simulator ticks are pinned (golden fixtures).
 
-``tests/runtime/data/golden_bundled.npz`` was written by ``tools/record_golden.py`` with the
-runtime as it was before its input packing was rewritten: observations of 9 seeded
-circle-crossing episodes (0..10 obstacles) and, for both bundled models, each tick's action,
-velocity and q. Replaying them through ``Planner.step`` (reset at each episode start) must give
-the same action and velocity on every tick whose goal is inside the model's trained goal
-distance, and q within 1e-5. The few ticks where the robot has drifted past it (8.0-8.2 m
-right after the start) get the far-goal carrot by design: there the recorded command is
-replayed with the carrot goal. Base install only: the fixture
-holds the observations, no simulator or torch is needed.
+Two fixtures, both written by ``tools/record_golden.py`` (its docstring has the layout):
+
+* ``data/golden_bundled.npz``: the bundled planners (scenario mix, spec format 4): 13 seeded
+  episodes, circle-crossing at 0..10 obstacles and one each of open, pillars, corridor and
+  doorway (walls). Replaying them through ``Planner.step`` (reset at each episode start) must
+  give the same action and velocity on every tick and q within 1e-5.
+* ``data/arena/golden.npz``: the previously bundled arena planners, kept as files in
+  ``data/arena/`` (spec format 3): they must still load by path and decide as they did when the
+  fixture was recorded, before the runtime's input packing was rewritten. That recording
+  predates the far-goal carrot: on the few ticks where the robot has drifted past the model's
+  trained goal distance (8.0-8.2 m right after the start) the command is the graph's decision
+  for the carrot goal instead, checked separately.
+
+Base install only: the fixtures hold the observations, no simulator or torch is needed.
 """
 
 from __future__ import annotations
@@ -21,35 +26,56 @@ import pytest
 
 from cdplan.runtime import Observation, Planner, bundled_model_path, intermediate_goal
 
-GOLDEN = Path(__file__).parent / "data" / "golden_bundled.npz"
+DATA = Path(__file__).parent / "data"
+BUNDLED_FIXTURE = DATA / "golden_bundled.npz"
+ARENA_FIXTURE = DATA / "arena" / "golden.npz"
 MODELS = ("cd-lstm-rl", "lstm-rl")
 
 
-def golden_ticks() -> tuple[dict[str, np.ndarray], list[Observation]]:
-    """The fixture's arrays and its ticks as observations, in recording order."""
-    with np.load(GOLDEN, allow_pickle=False) as f:
+def golden_ticks(path: Path) -> tuple[dict[str, np.ndarray], list[Observation]]:
+    """A fixture's arrays and its ticks as observations, in recording order."""
+    with np.load(path, allow_pickle=False) as f:
         d = {k: f[k] for k in f.files}
-    ends = np.cumsum(d["n_obstacles"])
-    rows = np.split(d["obstacles"], ends[:-1])
+    t = d["episode_start"].size
+    rows = np.split(d["obstacles"], np.cumsum(d["n_obstacles"])[:-1])
+    n_walls = d.get("n_walls", np.zeros(t, np.int64))
+    walls = np.split(d.get("walls", np.zeros((0, 4), np.float32)), np.cumsum(n_walls)[:-1])
     obs = [
         Observation.create(
-            robot_pos=d["robot_pos"][t],
-            robot_vel=d["robot_vel"][t],
-            goal=d["goal"][t],
-            v_pref=d["v_pref"][t],
-            radius=d["radius"][t],
-            obstacles=rows[t],
+            robot_pos=d["robot_pos"][i],
+            robot_vel=d["robot_vel"][i],
+            goal=d["goal"][i],
+            v_pref=d["v_pref"][i],
+            radius=d["radius"][i],
+            obstacles=rows[i],
+            walls=walls[i],
         )
-        for t in range(d["episode_start"].size)
+        for i in range(t)
     ]
     return d, obs
 
 
-def test_fixture_covers_open_space_and_crowds():
-    d, obs = golden_ticks()
-    counts = {o.n_obstacles for o in obs}
-    assert 0 in counts and 10 in counts and len(obs) >= 300
-    assert int(d["episode_start"].sum()) >= 5 and bool(d["episode_start"][0])
+def replay(planner: Planner, d: dict[str, np.ndarray], obs: list[Observation]) -> tuple:
+    """``(actions, velocities, qs)`` of ``planner`` over the fixture, reset at episode starts."""
+    actions, velocities, qs = [], [], []
+    for start, o in zip(d["episode_start"], obs, strict=True):
+        if start:
+            planner.reset()
+        cmd = planner.step(o, return_q=True)
+        actions.append(cmd.action)
+        velocities.append(cmd.velocity)
+        qs.append(cmd.q)
+    return np.array(actions), np.array(velocities), np.array(qs)
+
+
+def test_fixtures_cover_open_space_crowds_and_walls():
+    for path in (BUNDLED_FIXTURE, ARENA_FIXTURE):
+        d, obs = golden_ticks(path)
+        counts = {o.n_obstacles for o in obs}
+        assert 0 in counts and 10 in counts and len(obs) >= 300
+        assert int(d["episode_start"].sum()) >= 5 and bool(d["episode_start"][0])
+    _, obs = golden_ticks(BUNDLED_FIXTURE)
+    assert max(o.n_walls for o in obs) == 2
 
 
 @pytest.fixture(params=MODELS)
@@ -60,29 +86,38 @@ def bundled(request) -> tuple[str, Planner]:
     return request.param, Planner.load(request.param)
 
 
-def test_step_replays_the_recorded_decisions(bundled):
+@pytest.fixture(params=MODELS)
+def arena(request) -> tuple[str, Planner]:
+    """``(name, planner)`` of each previously bundled arena model, loaded by path."""
+    return request.param, Planner.load(DATA / "arena" / f"{request.param}.onnx")
+
+
+def test_bundled_step_replays_the_recorded_decisions(bundled):
     model, planner = bundled
-    d, obs = golden_ticks()
-    actions, velocities, qs = [], [], []
-    for start, o in zip(d["episode_start"], obs, strict=True):
-        if start:
-            planner.reset()
-        cmd = planner.step(o, return_q=True)
-        actions.append(cmd.action)
-        velocities.append(cmd.velocity)
-        qs.append(cmd.q)
+    d, obs = golden_ticks(BUNDLED_FIXTURE)
+    actions, velocities, qs = replay(planner, d, obs)
+    np.testing.assert_array_equal(actions, d[f"{model}/action"])
+    np.testing.assert_array_equal(velocities, d[f"{model}/velocity"])
+    np.testing.assert_allclose(qs, d[f"{model}/q"], rtol=0, atol=1e-5)
+
+
+def test_previous_bundled_files_load_by_path_and_decide_as_recorded(arena):
+    model, planner = arena
+    assert planner.spec.wall_rows.points == 1  # format 3: one nearest point per wall
+    d, obs = golden_ticks(ARENA_FIXTURE)
+    actions, velocities, qs = replay(planner, d, obs)
     dist = np.hypot(*(d["goal"] - d["robot_pos"]).T)
     inside = dist <= planner.spec.goal_range_m
     assert 0 < (~inside).sum() < 0.2 * inside.size  # the fixture has both kinds of tick
-    np.testing.assert_array_equal(np.array(actions)[inside], d[f"{model}/action"][inside])
-    np.testing.assert_array_equal(np.array(velocities)[inside], d[f"{model}/velocity"][inside])
-    np.testing.assert_allclose(np.array(qs)[inside], d[f"{model}/q"][inside], rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(actions[inside], d[f"{model}/action"][inside])
+    np.testing.assert_array_equal(velocities[inside], d[f"{model}/velocity"][inside])
+    np.testing.assert_allclose(qs[inside], d[f"{model}/q"][inside], rtol=0, atol=1e-5)
 
 
-def test_out_of_range_ticks_see_the_carrot(bundled):
+def test_previous_files_see_the_carrot_past_their_trained_distance(arena):
     """Past the trained distance the command is the graph's decision for the carrot goal."""
-    _, planner = bundled
-    _, obs = golden_ticks()
+    _, planner = arena
+    _, obs = golden_ticks(ARENA_FIXTURE)
     r = planner.spec.goal_range_m
     checked = 0
     for o in obs:

@@ -1,4 +1,5 @@
-"""Model spec format versions: 2 records the reward constants, 1 (the bundled files) still loads.
+"""Model spec format versions: 2 records the reward constants, 1 (the previously bundled arena
+files, ``data/arena/*.onnx``) still loads.
 
 A version-1 spec gets the default reward constants and its graph is used unchanged (a version-2
 file relabelled as version 1 gives identical commands: tests/exporters, which edit graphs with
@@ -8,6 +9,7 @@ file relabelled as version 1 gives identical commands: tests/exporters, which ed
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -18,22 +20,21 @@ from cdplan.runtime import (
     ModelSpec,
     Planner,
     RewardConstants,
-    bundled_model_path,
 )
 
+ARENA = Path(__file__).parent / "data" / "arena"
 
-def _bundled_json(name: str) -> dict:
-    if not bundled_model_path(name).is_file():
-        pytest.skip(f"bundled model {name!r} not installed")
-    planner = Planner.load(name)
+
+def _spec_json(model: str | Path) -> dict:
+    planner = Planner.load(model)
     return json.loads(planner.session.get_modelmeta().custom_metadata_map[METADATA_KEY])
 
 
 @pytest.mark.parametrize("name", ["cd-lstm-rl", "lstm-rl"])
-def test_bundled_format_1_files_get_the_default_reward(name):
-    d = _bundled_json(name)
+def test_format_1_files_get_the_default_reward(name):
+    d = _spec_json(ARENA / f"{name}.onnx")
     assert d["format_version"] == 1 and "reward" not in d
-    assert Planner.load(name).spec.reward == DEFAULT_REWARD == RewardConstants()
+    assert Planner.load(ARENA / f"{name}.onnx").spec.reward == DEFAULT_REWARD == RewardConstants()
     assert DEFAULT_REWARD.to_dict() == {
         "success_reward": 1.0,
         "collision_penalty": -0.25,
@@ -43,7 +44,7 @@ def test_bundled_format_1_files_get_the_default_reward(name):
 
 
 def test_format_2_round_trip_records_the_reward():
-    d = _bundled_json("cd-lstm-rl")
+    d = _spec_json(ARENA / "cd-lstm-rl.onnx")
     spec = ModelSpec.from_dict(d)
     assert FORMAT_VERSION == 4
     out = json.loads(spec.to_json())

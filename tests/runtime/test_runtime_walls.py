@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +25,8 @@ from cdplan.runtime import (
     state_spec,
 )
 
+#: The previously bundled arena planners (spec format 3: one nearest point per wall).
+ARENA = Path(__file__).parent / "data" / "arena"
 WALLS = np.array([[-2.0, 1.0, 2.0, 1.0], [3.0, -3.0, 3.0, 3.0]])
 
 
@@ -118,25 +121,33 @@ def test_bad_wall_rows_are_refused(kwargs, message):
         WallRows(**kwargs)
 
 
-def _as_rows(o: Observation) -> Observation:
-    """The same tick with the walls written out as nearest-point obstacle rows."""
+def _as_rows(o: Observation, wall_rows: WallRows = NEAREST_POINT) -> Observation:
+    """The same tick with the walls written out as obstacle rows (``wall_rows`` per wall)."""
     return Observation.create(
-        robot_pos=o.robot_pos, robot_vel=o.robot_vel, goal=o.goal, obstacles=obstacle_rows(o)
+        robot_pos=o.robot_pos,
+        robot_vel=o.robot_vel,
+        goal=o.goal,
+        obstacles=obstacle_rows(o, wall_rows=wall_rows),
     )
 
 
-@pytest.mark.parametrize("model", ["cd-lstm-rl", "fixed8"])
-def test_walls_decide_like_their_nearest_point_rows(model, model_dir):
-    path = model if model == "cd-lstm-rl" else model_dir / f"{model}.onnx"
+@pytest.mark.parametrize("model", ["cd-lstm-rl", "arena", "fixed8"])
+def test_walls_decide_like_their_obstacle_rows(model, model_dir):
+    """The bundled planner (5 points per wall), a format-3 file and a fixed-shape graph."""
+    path = {"cd-lstm-rl": "cd-lstm-rl", "arena": ARENA / "cd-lstm-rl.onnx"}.get(
+        model, model_dir / f"{model}.onnx"
+    )
     walls, rows = Planner.load(path), Planner.load(path)
+    k = walls.spec.wall_rows
+    assert k.points == (5 if model == "cd-lstm-rl" else 1)
     ticks = [_obs(n=n) for n in (0, 2, 4)]
     for o in ticks:
-        a, b = walls.step(o, return_q=True), rows.step(_as_rows(o), return_q=True)
+        a, b = walls.step(o, return_q=True), rows.step(_as_rows(o, k), return_q=True)
         np.testing.assert_array_equal(a.q, b.q)
     walls.reset()
     rows.reset()
     a_batch = walls.step_batch([o.to_dict(6, max_walls=3) for o in ticks])
-    b_batch = rows.step_batch([_as_rows(o) for o in ticks])
+    b_batch = rows.step_batch([_as_rows(o, k) for o in ticks])
     assert [c.action for c in a_batch] == [c.action for c in b_batch]
 
 
@@ -145,17 +156,19 @@ def test_a_fixed_shape_graph_counts_wall_rows(model_dir):
         Planner.load(model_dir / "fixed8.onnx").step(_obs(n=7))
 
 
-def _spec_dict() -> dict:
-    return json.loads(Planner.load("lstm-rl").spec.to_json())
+def _spec_dict(model: str | Path = ARENA / "lstm-rl.onnx") -> dict:
+    """A spec as format-4 JSON (default: a format-3 file's, one point per wall)."""
+    return json.loads(Planner.load(model).spec.to_json())
 
 
-def test_format_4_records_the_wall_encoding():
-    d = _spec_dict()
+@pytest.mark.parametrize("points", [5, 1])
+def test_format_4_records_the_wall_encoding(points):
+    d = _spec_dict("lstm-rl" if points == 5 else ARENA / "lstm-rl.onnx")
     assert d["format_version"] == 4
     assert d["static_geometry"] == {
         "walls": "nearest-point-rows",
         "wall_radius": 0.0,
-        "wall_points": 1,
+        "wall_points": points,
         "wall_spacing": 0.25,
     }
     d["static_geometry"].update(wall_radius=0.05, wall_points=5, wall_spacing=0.3)
