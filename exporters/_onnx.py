@@ -35,8 +35,9 @@ _TRACE_BATCH = 2
 _TRACE_ROWS = 3
 
 
-def module_spec(module: Any) -> tuple[str, str, StateSpec, float, float]:
-    """Read (backbone, state name, StateSpec, dt, gamma) off a decision module; check its names."""
+def module_spec(module: Any) -> dict[str, Any]:
+    """The :class:`ModelSpec` fields a decision module fixes, read off it: ``backbone``,
+    ``state_name``, ``state`` (its StateSpec), ``dt`` and ``gamma``; checks its names."""
     missing = [a for a in ("backbone", "state", "spec", "dt", "gamma") if not hasattr(module, a)]
     if missing:
         raise ValueError(
@@ -55,7 +56,13 @@ def module_spec(module: Any) -> tuple[str, str, StateSpec, float, float]:
     outs = tuple(getattr(module, "output_names", OUTPUT_NAMES))
     if outs != OUTPUT_NAMES:
         raise ValueError(f"module.output_names: expected {list(OUTPUT_NAMES)}, got {list(outs)}")
-    return str(module.backbone), str(module.state), spec, float(module.dt), float(module.gamma)
+    return {
+        "backbone": str(module.backbone),
+        "state_name": str(module.state),
+        "state": spec,
+        "dt": float(module.dt),
+        "gamma": float(module.gamma),
+    }
 
 
 def module_wall_rows(module: Any) -> WallRows:
@@ -206,16 +213,11 @@ def export_onnx(
             f"metadata: unknown keys {unknown}; expected training, provenance, checkpoint, "
             f"radius, v_pref, goal_range_m, v_pref_range, radius_range"
         )
-    backbone, state_name, state, dt, gamma = module_spec(module)
     walls = module_wall_rows(module)
     prov = provenance(meta.get("checkpoint"))
     prov.update(meta.get("provenance") or {})
     spec = ModelSpec(
-        backbone=backbone,
-        state_name=state_name,
-        state=state,
-        dt=dt,
-        gamma=gamma,
+        **module_spec(module),
         radius=float(meta.get("radius", getattr(module, "radius", 0.3))),
         v_pref=float(meta.get("v_pref", getattr(module, "v_pref", 1.0))),
         fixed_obstacles=fixed_obstacles,
@@ -230,7 +232,7 @@ def export_onnx(
         wall_spacing=walls.spacing,
     )
     rows = fixed_obstacles if fixed_obstacles is not None else _TRACE_ROWS
-    args = example_inputs(state, batch=_TRACE_BATCH, rows=rows)
+    args = example_inputs(spec.state, batch=_TRACE_BATCH, rows=rows)
     was_training = module.training
     module.eval()
     buf = io.BytesIO()
@@ -247,7 +249,7 @@ def export_onnx(
                 buf,  # pyright: ignore[reportArgumentType]
                 input_names=list(spec.input_names),
                 output_names=list(OUTPUT_NAMES),
-                dynamic_axes=_dynamic_axes(state, fixed_obstacles),
+                dynamic_axes=_dynamic_axes(spec.state, fixed_obstacles),
                 opset_version=opset,
                 do_constant_folding=True,
                 dynamo=False,
@@ -259,16 +261,16 @@ def export_onnx(
     if traced != spec.input_names:
         unused = [n for n in spec.input_names if n not in traced]
         raise ValueError(
-            f"module: the traced graph has inputs {list(traced)}, but state {state_name!r} needs "
-            f"{list(spec.input_names)}; the module ignores {unused}"
+            f"module: the traced graph has inputs {list(traced)}, but state "
+            f"{spec.state_name!r} needs {list(spec.input_names)}; the module ignores {unused}"
         )
     if optimize:
         model = _optimize(model)
     model.producer_name = "cdplan.exporters"
     model.producer_version = __version__
     model.doc_string = (
-        f"cdplan planner graph: {backbone} / state {state_name}; inputs {list(spec.input_names)};"
-        f" outputs q [B,81], action [B], velocity [B,2] (world frame, m/s)"
+        f"cdplan planner graph: {spec.backbone} / state {spec.state_name}; inputs "
+        f"{list(spec.input_names)}; outputs q [B,81], action [B], velocity [B,2] (world frame, m/s)"
     )
     set_spec_metadata(model, spec)
     onnx.checker.check_model(model, full_check=True)

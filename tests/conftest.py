@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -59,3 +62,17 @@ def random_obs(rng: np.random.Generator, n: int) -> Observation:
 def make_obs():
     """``make_obs(rng, n)``: a random valid observation with n obstacles."""
     return random_obs
+
+
+def _cli_json(argv: Sequence[str], path: Path) -> Any:
+    from cdplan.cli import main
+
+    assert main(list(argv)) == 0
+    return json.loads(Path(path).read_text())
+
+
+@pytest.fixture
+def cli_json() -> Callable[[Sequence[str], Path], Any]:
+    """``cli_json(argv, path)``: run ``cdplan`` with ``argv``, which writes JSON to ``path``;
+    check that it exits 0 and return the parsed JSON."""
+    return _cli_json

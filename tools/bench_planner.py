@@ -189,6 +189,10 @@ def runtime_at_revision(rev: str, into: Path):
     return module
 
 
+#: The Observation fields of a wall-free scene (what every revision's runtime accepts).
+_OBSERVATION_FIELDS = ("robot_pos", "robot_vel", "goal", "v_pref", "radius", "obstacles")
+
+
 def compare_runtimes(
     rev: str, model: Path, n_values: list[int], repeats: int, rounds: int
 ) -> list[dict]:
@@ -202,15 +206,9 @@ def compare_runtimes(
         out = []
         for n in n_values:
             o = latency_scene(n, seed=n)
-            # each runtime gets its own validated Observation (the classes differ)
-            o_old = old_rt.Observation.create(
-                robot_pos=o.robot_pos,
-                robot_vel=o.robot_vel,
-                goal=o.goal,
-                v_pref=o.v_pref,
-                radius=o.radius,
-                obstacles=o.obstacles,
-            )
+            # each runtime gets its own validated Observation (the classes differ), built from
+            # the fields every revision's Observation.create takes
+            o_old = old_rt.Observation.create(**{k: getattr(o, k) for k in _OBSERVATION_FIELDS})
             assert new.step(o).action == old.step(o_old).action
             t_new, t_old, ratios = [], [], []
             for _ in range(rounds):

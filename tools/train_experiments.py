@@ -43,17 +43,22 @@ CURVE_COLUMNS = ("preset", "state", "seed", "episode", "wall_time", "success", "
                  "timeout")  # fmt: skip
 
 
-def spec_data(
-    path: Path,
-    *,
-    base: str | None,
-    seeds: list[int] | None,
-    states: list[str] | None,
-    out: str | None,
-    jobs: int | None,
-    eval_cases: int | None,
-) -> dict[str, Any]:
-    """The sweep spec's TOML mapping with the command line's changes applied."""
+#: Command-line option -> the (table, key) of the sweep spec it replaces when given.
+SPEC_OVERRIDES = {
+    "seeds": ("grid", "seed"),
+    "states": ("grid", "state"),
+    "out": ("sweep", "out"),
+    "jobs": ("sweep", "jobs"),
+    "eval_cases": ("eval", "cases"),
+}
+
+
+def spec_data(path: Path, *, base: str | None = None, **overrides: Any) -> dict[str, Any]:
+    """The sweep spec's TOML mapping with the command line's changes applied.
+
+    ``base``: every experiment's base preset (the spec's ``[train]`` table is dropped);
+    ``overrides``: values of the :data:`SPEC_OVERRIDES` options, ``None`` for one not given.
+    """
     try:
         import tomllib
     except ModuleNotFoundError:  # Python 3.10: the backport, as cdplan.sweep.load_spec
@@ -65,16 +70,10 @@ def spec_data(
         for table in data.get("presets", {}).values():
             table["base"] = base
         data.pop("train", None)
-    if seeds is not None:
-        data["grid"]["seed"] = seeds
-    if states is not None:
-        data["grid"]["state"] = states
-    if out is not None:
-        data["sweep"]["out"] = out
-    if jobs is not None:
-        data["sweep"]["jobs"] = jobs
-    if eval_cases is not None:
-        data.setdefault("eval", {})["cases"] = eval_cases
+    for option, value in overrides.items():
+        if value is not None:
+            table, key = SPEC_OVERRIDES[option]
+            data.setdefault(table, {})[key] = value
     return data
 
 
@@ -236,15 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dry-run", action="store_true", help="list the cells and their status")
     ap.add_argument("--collect-only", action="store_true", help="tables from finished cells")
     args = ap.parse_args(argv)
-    data = spec_data(
-        args.spec,
-        base=args.base,
-        seeds=args.seeds,
-        states=args.states,
-        out=args.out,
-        jobs=args.jobs,
-        eval_cases=args.eval_cases,
-    )
+    overrides = {option: getattr(args, option) for option in SPEC_OVERRIDES}
+    data = spec_data(args.spec, base=args.base, **overrides)
     spec = parse_spec(data, name=args.spec.stem)
     if args.dry_run:
         for cell_id, status in statuses(spec).items():

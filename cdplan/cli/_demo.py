@@ -6,7 +6,7 @@ import argparse
 import time
 from typing import Any
 
-from .._text import value_text
+from .._text import SUMMARY_METRICS, metric_rows, value_text
 from ._checks import check_options
 from ._options import add_run_report_options
 
@@ -96,16 +96,7 @@ def run(args: argparse.Namespace) -> int:
     table.add_column("metric")
     for name, r in results.items():
         table.add_column(f"{name}\n({r['state']})", justify="right")
-    rows = [
-        ("success rate", "success_rate", ".3f"),
-        ("collision rate", "collision_rate", ".3f"),
-        ("timeout rate", "timeout_rate", ".3f"),
-        ("nav time (s)", "nav_time", ".2f"),
-        ("reward", "reward", ".3f"),
-        ("decisions", "decisions", "d"),
-        ("wall time (s)", "wall_time_s", ".1f"),
-    ]
-    for label, key, spec in rows:
+    for label, key, spec in metric_rows(*SUMMARY_METRICS, "decisions", "wall_time_s"):
         table.add_row(label, *(value_text(r[key], spec) for r in results.values()))
     Console().print(table)
     if args.json is not None:

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from .._text import value_text
+from .._text import SUMMARY_METRICS, metric_rows, value_text
 from ._checks import check_options
 
 
@@ -136,13 +136,7 @@ def _ci(ci: Any, spec: str = ".3f") -> str:
     return "-" if ci is None else f"[{ci[0]:{spec}}, {ci[1]:{spec}}]"
 
 
-METRIC_ROWS = (
-    ("success rate", "success_rate", ".3f"),
-    ("collision rate", "collision_rate", ".3f"),
-    ("timeout rate", "timeout_rate", ".3f"),
-    ("nav time (s)", "nav_time", ".3f"),
-    ("reward", "reward", ".4f"),
-)
+METRIC_ROWS = metric_rows(*SUMMARY_METRICS, nav_time=".3f", reward=".4f")
 
 CSV_HEADER = (
     "model",

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ._checks import check_options
+from ._options import option_values
 
 HELP = "export a trained run to an ONNX planner graph and verify it"
 DESCRIPTION = (
@@ -123,16 +124,8 @@ def run(args: argparse.Namespace) -> int:
 
         from exporters import export_run
 
-        report = export_run(
-            args.source,
-            args.output,
-            quantize=args.quantize,
-            fixed_obstacles=args.fixed_obstacles,
-            samples=args.samples,
-            seed=args.seed,
-            opset=args.opset,
-            log=stage,
-        )
+        options = option_values(args, "quantize", "fixed_obstacles", "samples", "seed", "opset")
+        report = export_run(args.source, args.output, log=stage, **options)
     _print_report(report)
     if args.json:
         atomic_write(args.json, json.dumps(report, indent=2) + "\n")

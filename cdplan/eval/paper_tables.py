@@ -18,6 +18,8 @@ _COLS = (
     ("NavTime (s)", "nav_time", ".3f"),
     ("Reward", "reward", ".3f"),
 )
+#: The metrics of the intervals table (the columns of :data:`_COLS` but the timeout rate).
+_INTERVAL_KEYS = ("success_rate", "collision_rate", "nav_time", "reward")
 _ROW_TITLE = {
     "table1": "# cases",
     "table3": "Obstacles",
@@ -121,17 +123,9 @@ def _comparison(result: dict[str, Any]) -> list[str]:
 def _intervals(result: dict[str, Any]) -> list[str]:
     name = result["protocol"]
     res = result["results"]
-    head = [
-        "method",
-        _ROW_TITLE.get(name, "set"),
-        "cases",
-        "Success",
-        "Collision",
-        "NavTime (s)",
-        "Reward",
-        "interval",
-    ]
-    lines = _md_head(head)
+    title_of = {key: title for title, key, _ in _COLS}
+    titles = [title_of[key] for key in _INTERVAL_KEYS]
+    lines = _md_head(["method", _ROW_TITLE.get(name, "set"), "cases", *titles, "interval"])
     for g, rows in res.items():
         for row in result["rows"]:
             r = rows[row]
@@ -142,10 +136,7 @@ def _intervals(result: dict[str, Any]) -> list[str]:
                         g,
                         _label(name, row),
                         "mean of sets" if r["cases"] is None else str(r["cases"]),
-                        f"{_f(m['success_rate'])} {_ci(ci['success_rate'])}",
-                        f"{_f(m['collision_rate'])} {_ci(ci['collision_rate'])}",
-                        f"{_f(m['nav_time'])} {_ci(ci['nav_time'])}",
-                        f"{_f(m['reward'])} {_ci(ci['reward'])}",
+                        *(f"{_f(m[key])} {_ci(ci[key])}" for key in _INTERVAL_KEYS),
                         "seeds (t)" if len(r["seeds"]) > 1 else "cases (bootstrap)",
                     ]
                 )

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from .._scenarios import SCENARIOS
-from .._text import value_text
+from .._text import metric_rows, value_text
 
 if TYPE_CHECKING:
     from cdplan.sim import ModelRef
@@ -177,14 +177,14 @@ def suite_sets(
 
 
 #: Per-entry table rows: (row name, result key, format).
-ROWS = (
-    ("success", "success_rate", ".3f"),
-    ("collision", "collision_rate", ".3f"),
-    ("timeout", "timeout_rate", ".3f"),
-    ("nav time (s)", "nav_time", ".2f"),
-    ("path efficiency", "path_efficiency", ".3f"),
-    ("min separation (m)", "min_separation", ".3f"),
-    ("min separation p5 (m)", "min_separation_p5", ".3f"),
+ROWS = metric_rows(
+    "success_rate",
+    "collision_rate",
+    "timeout_rate",
+    "nav_time",
+    "path_efficiency",
+    "min_separation",
+    "min_separation_p5",
 )
 _SIM_KEYS = ("cases", "success_rate", "collision_rate", "timeout_rate", "nav_time")
 #: The keys of one (entry, model) cell of a suite result, besides ``ci95`` and ``episodes``.

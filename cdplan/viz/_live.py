@@ -58,14 +58,8 @@ class CaseSpec:
     def from_args(cls, args: Any) -> CaseSpec:
         """From parsed ``cdplan view``-style options (an ``argparse.Namespace``): ``scenario``,
         ``obstacles``, ``seed``, ``case`` (the index), ``attack_p``, ``attack_delta``."""
-        return cls(
-            scenario=args.scenario,
-            obstacles=args.obstacles,
-            seed=args.seed,
-            index=args.case,
-            attack_p=args.attack_p,
-            attack_delta=args.attack_delta,
-        )
+        same_names = ("scenario", "obstacles", "seed", "attack_p", "attack_delta")
+        return cls(index=args.case, **{name: getattr(args, name) for name in same_names})
 
     def to_json(self) -> dict[str, Any]:
         return {

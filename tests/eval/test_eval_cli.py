@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import re
 
 import pytest
@@ -18,30 +17,16 @@ def _run(argv):
     return import_module(f"cdplan.cli._{args.command}").run(args)
 
 
-def test_eval_json_keys_and_breakdown(tmp_path, planner_files, summary_keys):
+def test_eval_json_keys_and_breakdown(tmp_path, planner_files, summary_keys, cli_json):
     out, table = tmp_path / "e.json", tmp_path / "e.csv"
-    rc = main(
+    res = cli_json(
         [
-            "eval",
-            "orca",
-            f"c={planner_files['causal']}",
-            "--cases",
-            "3",
-            "--obstacles",
-            "1,4",
-            "--jobs",
-            "1",
-            "--json",
-            str(out),
-            "--csv",
-            str(table),
-            "--no-progress",
-            "--bootstrap",
-            "200",
-        ]
+            *("eval", "orca", f"c={planner_files['causal']}"),
+            *("--cases", "3", "--obstacles", "1,4", "--jobs", "1"),
+            *("--json", str(out), "--csv", str(table), "--no-progress", "--bootstrap", "200"),
+        ],
+        out,
     )
-    assert rc == 0
-    res = json.loads(out.read_text())
     assert set(res["models"]) == {"orca", "c"}
     for m in res["models"].values():
         assert summary_keys <= set(m)

@@ -29,25 +29,16 @@ def run_dir(tmp_path):
     return run
 
 
-def test_cdplan_export_writes_a_verified_graph(run_dir, tmp_path, capsys):
+def test_cdplan_export_writes_a_verified_graph(run_dir, tmp_path, capsys, cli_json):
     out = tmp_path / "m.onnx"
     report_path = tmp_path / "report.json"
-    rc = main(
+    report = cli_json(
         [
-            "export",
-            str(run_dir),
-            "-o",
-            str(out),
-            "--samples",
-            "120",
-            "--quantize",
-            "int8",
-            "--json",
-            str(report_path),
-        ]
+            *("export", str(run_dir), "-o", str(out), "--samples", "120", "--quantize", "int8"),
+            *("--json", str(report_path)),
+        ],
+        report_path,
     )
-    assert rc == 0
-    report = json.loads(report_path.read_text())
     assert report["ok"] and report["parity"]["samples"] == 120
     assert report["parity"]["mismatches"] == 0
     assert report["source_checkpoint"].endswith("model.pt")

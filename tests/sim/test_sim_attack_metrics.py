@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import re
 
@@ -149,26 +148,15 @@ def test_observation_validation_via_runtime():
         as_observation(dict(obs, obstacle_mask=np.ones(2, np.int8)))
 
 
-def test_cli_json(tmp_path, capsys, summary_keys):
+def test_cli_json(tmp_path, capsys, summary_keys, cli_json):
     path = tmp_path / "out" / "sim.json"
-    rc = main(
+    data = cli_json(
         [
-            "sim",
-            "--policy",
-            "orca",
-            "--obstacles",
-            "1-4",
-            "--cases",
-            "6",
-            "--json",
-            str(path),
-            "--no-progress",
-            "--seed",
-            "3",
-        ]
+            *("sim", "--policy", "orca", "--obstacles", "1-4", "--cases", "6"),
+            *("--json", str(path), "--no-progress", "--seed", "3"),
+        ],
+        path,
     )
-    assert rc == 0
-    data = json.loads(path.read_text())
     assert summary_keys | {"settings"} <= set(data)
     assert data["cases"] == 6 and len(data["episodes"]) == 6
     assert data["settings"]["obstacles"] == [1, 4] and data["settings"]["seed"] == 3

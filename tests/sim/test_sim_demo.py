@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from cdplan.cli import main
@@ -12,25 +10,16 @@ from cdplan.runtime import BUNDLED_MODELS, bundled_model_path
 pytest.importorskip("gymnasium")
 
 
-def test_demo_compares_planners(model_dir, tmp_path, capsys):
+def test_demo_compares_planners(model_dir, tmp_path, capsys, cli_json):
     out = tmp_path / "demo.json"
     models = [str(model_dir / "causal.onnx"), str(model_dir / "v6.onnx")]
-    rc = main(
+    result = cli_json(
         [
-            "demo",
-            "--cases",
-            "3",
-            "--obstacles",
-            "1-3",
-            "--no-progress",
-            "--json",
-            str(out),
-            "--models",
-            *models,
-        ]
+            *("demo", "--cases", "3", "--obstacles", "1-3", "--no-progress"),
+            *("--json", str(out), "--models", *models),
+        ],
+        out,
     )
-    assert rc == 0
-    result = json.loads(out.read_text())
     assert list(result["planners"]) == models
     for r in result["planners"].values():
         assert r["cases"] == 3
@@ -45,10 +34,10 @@ def test_demo_rejects_bad_arguments(capsys):
     assert "--obstacles: expected a count like 5 or a range like 1-10" in capsys.readouterr().err
 
 
-def test_demo_runs_the_bundled_planners(tmp_path):
+def test_demo_runs_the_bundled_planners(tmp_path, cli_json):
     if not all(bundled_model_path(n).is_file() for n in BUNDLED_MODELS):
         pytest.skip("bundled models not exported yet")
     out = tmp_path / "demo.json"
-    assert main(["demo", "--cases", "5", "--no-progress", "--json", str(out)]) == 0
-    planners = json.loads(out.read_text())["planners"]
+    result = cli_json(["demo", "--cases", "5", "--no-progress", "--json", str(out)], out)
+    planners = result["planners"]
     assert {p["state"] for p in planners.values()} == {"causal", "noncausal"}

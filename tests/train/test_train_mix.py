@@ -14,7 +14,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from run_files import Killed, kill_after_row, log_rows, value_weights  # noqa: E402
+from run_files import KILLABLE_RUN, assert_same_run, train_killed_after_row  # noqa: E402
 
 from cdplan.train import DecisionModule, TrainConfig, preset, train  # noqa: E402
 from cdplan.train.config import DEFAULT_MIX, SMOKE_MIX, parse_mix  # noqa: E402
@@ -23,17 +23,7 @@ from cdplan.train.rollout import make_envs, run_group  # noqa: E402
 
 # Mixed groups of 4, checkpoints every 4 episodes: the kill lands between two of them.
 CFG = preset(
-    "mix-smoke",
-    il_episodes=4,
-    il_epochs=2,
-    rl_episodes=8,
-    batches_per_episode=2,
-    target_update=4,
-    checkpoint_every=4,
-    val_every=4,
-    val_cases=4,
-    final_val_cases=4,
-    timeout_episodes="store",
+    "mix-smoke", **KILLABLE_RUN, il_epochs=2, checkpoint_every=4, val_cases=4, final_val_cases=4
 )
 
 
@@ -271,16 +261,8 @@ def test_a_mix_run_completes_on_mixed_groups(unbroken):
 
 def test_a_killed_mix_run_resumes_equal_to_an_unbroken_one(unbroken, tmp_path, monkeypatch):
     run = tmp_path / "killed"
-    kill_after_row(monkeypatch, "rl", 8)  # past the checkpoint at episode 4
-    with pytest.raises(Killed):
-        train(CFG, run)
-    monkeypatch.undo()
-    out, summary = unbroken
-    resumed = train(CFG, run, resume=True)
-    assert log_rows(run / "log.csv") == log_rows(out / "log.csv")
-    w1, w2 = value_weights(out), value_weights(run)
-    assert all(torch.equal(w1[k], w2[k]) for k in w1)
-    assert resumed["validation"] == summary["validation"]
+    train_killed_after_row(monkeypatch, CFG, run, "rl", 8)  # past the checkpoint at episode 4
+    assert_same_run(unbroken, (run, train(CFG, run, resume=True)))
 
 
 def test_the_export_records_the_mix_goal_range(unbroken, tmp_path):

@@ -12,26 +12,21 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from run_files import Killed, kill_after_row, log_rows, value_weights  # noqa: E402
+from run_files import KILLABLE_RUN, assert_same_run, log_rows, train_killed_after_row  # noqa: E402
 
 from cdplan.train import preset, train  # noqa: E402
 from cdplan.train.checkpoint import CHECKPOINT_NAME  # noqa: E402
 
+# The short run to kill (timed-out episodes stored: a target net restored wrongly changes it),
+# RL episodes one at a time, checkpoints every 2 episodes.
 CFG = preset(
     "smoke",
-    il_episodes=4,
+    **KILLABLE_RUN,
     il_epochs=3,
-    rl_episodes=8,
     parallel_envs=1,
-    batches_per_episode=2,
-    target_update=4,
     checkpoint_every=2,
-    val_every=4,
     val_cases=2,
     final_val_cases=2,
-    # Early RL episodes all time out here; stored, their TD targets come from the target net,
-    # so a target net restored wrongly changes the run.
-    timeout_episodes="store",
 )
 
 
@@ -46,12 +41,9 @@ def unbroken(tmp_path_factory):
 
 
 def resume_equals_unbroken(run_dir, unbroken) -> None:
-    out, summary = unbroken
+    _, summary = unbroken
     resumed = train(CFG, run_dir, resume=True)
-    assert _rows(run_dir) == _rows(out)
-    w1, w2 = value_weights(out), value_weights(run_dir)
-    assert all(torch.equal(w1[k], w2[k]) for k in w1)
-    assert resumed["validation"] == summary["validation"]
+    assert_same_run(unbroken, (run_dir, resumed))
     assert (resumed["target_updates"], resumed["memory"]) == (
         summary["target_updates"],
         summary["memory"],
@@ -60,10 +52,7 @@ def resume_equals_unbroken(run_dir, unbroken) -> None:
 
 def test_resume_after_a_kill_mid_imitation(unbroken, tmp_path, monkeypatch):
     run = tmp_path / "killed"
-    kill_after_row(monkeypatch, "il", 2)  # epoch 2 of 3: no checkpoint yet
-    with pytest.raises(Killed):
-        train(CFG, run)
-    monkeypatch.undo()
+    train_killed_after_row(monkeypatch, CFG, run, "il", 2)  # epoch 2 of 3: no checkpoint yet
     assert [r["phase"] for r in _rows(run)] == ["il", "il"]  # the killed run's partial log
     assert not (run / CHECKPOINT_NAME).exists()
     resume_equals_unbroken(run, unbroken)
@@ -71,10 +60,8 @@ def test_resume_after_a_kill_mid_imitation(unbroken, tmp_path, monkeypatch):
 
 def test_resume_after_a_kill_between_target_refreshes(unbroken, tmp_path, monkeypatch):
     run = tmp_path / "killed"
-    kill_after_row(monkeypatch, "rl", 7)  # refreshes at 4 and 8; last checkpoint at 6
-    with pytest.raises(Killed):
-        train(CFG, run)
-    monkeypatch.undo()
+    # refreshes at 4 and 8; last checkpoint at 6
+    train_killed_after_row(monkeypatch, CFG, run, "rl", 7)
     assert _rows(run)[-1]["episode"] == "7"  # a row past the checkpoint, to be redone
     ckpt = torch.load(run / CHECKPOINT_NAME, weights_only=True)
     assert (ckpt["episode"], ckpt["target_updates"]) == (6, 1)

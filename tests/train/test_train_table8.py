@@ -11,7 +11,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from run_files import log_rows, value_weights  # noqa: E402
+from run_files import assert_same_run  # noqa: E402
 
 from cdplan.train import DecisionModule, TrainConfig, preset, train  # noqa: E402
 from cdplan.train.causal import CausalArrays  # noqa: E402
@@ -148,7 +148,4 @@ def test_a_run_with_both_resumes_exactly(tmp_path):
     unbroken = train(cfg, tmp_path / "unbroken")
     assert train(cfg, tmp_path / "resumed", stop_after=4) == {"stopped_at": 4}
     resumed = train(cfg, tmp_path / "resumed", resume=True)
-    assert log_rows(tmp_path / "resumed" / "log.csv") == log_rows(tmp_path / "unbroken" / "log.csv")
-    w1, w2 = value_weights(tmp_path / "unbroken"), value_weights(tmp_path / "resumed")
-    assert all(torch.equal(w1[k], w2[k]) for k in w1)
-    assert resumed["validation"] == unbroken["validation"]
+    assert_same_run((tmp_path / "unbroken", unbroken), (tmp_path / "resumed", resumed))

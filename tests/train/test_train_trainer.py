@@ -8,8 +8,8 @@ import re
 
 import pytest
 import torch
+from run_files import assert_same_run
 from run_files import log_rows as _rows
-from run_files import value_weights as _weights
 
 from cdplan.train import TrainConfig, extend, load_decision_module, preset, train
 from cdplan.train.trainer import CSV_COLUMNS, discounted_returns
@@ -43,16 +43,11 @@ def test_smoke_run_writes_artifacts(smoke_run):
 
 
 def test_two_seeded_runs_are_identical(smoke_run, tmp_path):
-    out, summary = smoke_run
     summary2 = train(preset("smoke"), tmp_path / "again")
-    assert _rows(out / "log.csv") == _rows(tmp_path / "again" / "log.csv")
-    w1, w2 = _weights(out), _weights(tmp_path / "again")
-    assert all(torch.equal(w1[k], w2[k]) for k in w1)
-    assert summary["validation"] == summary2["validation"]
+    assert_same_run(smoke_run, (tmp_path / "again", summary2))
 
 
 def test_resume_after_a_kill_equals_an_unbroken_run(smoke_run, tmp_path):
-    out, summary = smoke_run
     run = tmp_path / "killed"
     stopped = train(preset("smoke"), run, stop_after=8)
     assert stopped == {"stopped_at": 8}
@@ -67,10 +62,7 @@ def test_resume_after_a_kill_equals_an_unbroken_run(smoke_run, tmp_path):
     ):
         train(preset("smoke", seed=1), run, resume=True)
     resumed = train(preset("smoke"), run, resume=True)
-    assert _rows(out / "log.csv") == _rows(run / "log.csv")
-    w1, w2 = _weights(out), _weights(run)
-    assert all(torch.equal(w1[k], w2[k]) for k in w1)
-    assert resumed["validation"] == summary["validation"]
+    assert_same_run(smoke_run, (run, resumed))
 
 
 @pytest.mark.slow
@@ -169,10 +161,7 @@ def test_extending_a_finished_run_equals_an_unbroken_longer_run(smoke_run, tmp_p
     assert extend(out, tmp_path / "ext", 32) == cfg
     extended = train(cfg, tmp_path / "ext", resume=True)
     unbroken = train(cfg, tmp_path / "unbroken")
-    assert _rows(tmp_path / "ext" / "log.csv") == _rows(tmp_path / "unbroken" / "log.csv")
-    w1, w2 = _weights(tmp_path / "ext"), _weights(tmp_path / "unbroken")
-    assert all(torch.equal(w1[k], w2[k]) for k in w1)
-    assert extended["validation"] == unbroken["validation"]
+    assert_same_run((tmp_path / "ext", extended), (tmp_path / "unbroken", unbroken))
     with pytest.raises(ValueError, match=re.escape("already holds a run")):
         extend(out, tmp_path / "ext", 64)
     with pytest.raises(

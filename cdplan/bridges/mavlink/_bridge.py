@@ -24,12 +24,12 @@ I/O goes through a :class:`~cdplan.bridges.mavlink._transport.Transport`, so tes
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from cdplan.runtime import goal_reached
+from cdplan.runtime import Observation, goal_reached
 
 from . import _protocol as P
 from ._config import BridgeConfig
@@ -301,15 +301,15 @@ class MavlinkBridge:
     ) -> np.ndarray | None:
         """One planner call; None (-> hover) when it raises or returns garbage."""
         try:
-            return plan_velocity(
-                self.planner,
-                pos_world=pos_w,
-                vel_world=world_from_ned(self.state.fix()[1][:2]),
-                goal_world=goal,
+            obs = Observation.create(
+                robot_pos=pos_w,
+                robot_vel=world_from_ned(self.state.fix()[1][:2]),
+                goal=goal,
                 v_pref=self.config.v_pref,
                 radius=self.config.radius,
-                obstacles_world=obstacles_w,
+                obstacles=obstacles_w,
             )
+            return plan_velocity(self.planner, obs)
         except Exception as exc:  # any planner failure must end in a hover, never a crash
             self.flight.planner_errors += 1
             self.flight.hover_ticks += 1
@@ -329,17 +329,13 @@ class MavlinkBridge:
         return out
 
     def _record(self, t: float, pos_w: np.ndarray, obstacles_w: np.ndarray) -> None:
-        vel_w = world_from_ned(self.state.fix()[1][:2])
-        own = _row(
-            t,
-            "own",
-            self.config.vehicle_sysid,
-            (*pos_w, *vel_w),
-            self.state.altitude_m,
-            self.config.radius,
+        state = (*pos_w, *world_from_ned(self.state.fix()[1][:2]))
+        cfg = self.config
+        own = TrajectoryRow.of(
+            t, "own", cfg.vehicle_sysid, state, self.state.altitude_m, cfg.radius
         )
         others = [
-            _row(t, "obstacle", i, row[:4], float(alt), float(row[4]))
+            TrajectoryRow.of(t, "obstacle", i, row[:4], alt, row[4])
             for i, (row, alt) in enumerate(zip(obstacles_w, self._obstacle_alt, strict=True))
         ]
         self.flight.record(own, others)
@@ -400,11 +396,3 @@ class MavlinkBridge:
         self.io.command(command, *params)
         self.io.spin(2.0, until=lambda: not self.io.in_mode())
         self.io.event(f"goal: {cfg.on_goal} requested ({self.io.mode_name()})")
-
-
-def _row(
-    t: float, body: str, ident: int, state: Sequence[float], altitude: float, radius: float
-) -> TrajectoryRow:
-    """One trajectory row; ``state`` is x, y, vx, vy (planner frame, m and m/s)."""
-    x, y, vx, vy = (float(v) for v in state)
-    return TrajectoryRow(t, body, ident, x, y, vx, vy, altitude, radius)

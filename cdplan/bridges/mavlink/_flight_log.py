@@ -6,6 +6,7 @@ Planner frame (x = East, y = North), metres, seconds since the flight's start.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import astuple, dataclass, field
 
 import numpy as np
@@ -45,6 +46,14 @@ class TrajectoryRow:
     vy_m_s: float
     altitude_m: float
     radius_m: float
+
+    @classmethod
+    def of(
+        cls, t: float, body: str, ident: int, state: Sequence[float], altitude: float, radius: float
+    ) -> TrajectoryRow:
+        """The row of one body; ``state`` is x, y, vx, vy (planner frame, m and m/s)."""
+        x, y, vx, vy = (float(v) for v in state)
+        return cls(t, body, ident, x, y, vx, vy, float(altitude), float(radius))
 
 
 @dataclass

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any, Union
 import numpy as np
 
 if TYPE_CHECKING:
-    from cdplan.runtime import Planner
+    from cdplan.runtime import Observation, Planner
     from cdplan.sim import Policy
 
 #: What :class:`MavlinkBridge` accepts: a simulator policy, or a runtime planner (adapted).
@@ -57,28 +57,9 @@ def check_planner_dt(planner: Any, dt: float) -> None:
         )
 
 
-def plan_velocity(
-    policy: Policy,
-    *,
-    pos_world: np.ndarray,
-    vel_world: np.ndarray,
-    goal_world: np.ndarray,
-    v_pref: float,
-    radius: float,
-    obstacles_world: np.ndarray,
-) -> np.ndarray:
-    """One policy call: the (2,) world-frame velocity (m/s). Raises whatever the policy raises,
-    ``ValueError`` when its velocity is not a 2-vector."""
-    from cdplan.runtime import Observation
-
-    obs = Observation.create(
-        robot_pos=pos_world,
-        robot_vel=vel_world,
-        goal=goal_world,
-        v_pref=v_pref,
-        radius=radius,
-        obstacles=obstacles_world,
-    )
+def plan_velocity(policy: Policy, obs: Observation) -> np.ndarray:
+    """One policy call on ``obs``: the (2,) world-frame velocity (m/s). Raises whatever the
+    policy raises, ``ValueError`` when its velocity is not a 2-vector."""
     v = np.asarray(policy(obs), dtype=np.float64)
     if v.shape != (2,):
         raise ValueError(f"planner: expected a (2,) velocity, got shape {v.shape}")
