@@ -76,7 +76,7 @@ WORLD: tuple[SuiteEntry, ...] = (
         scenario="circle-crossing",
         obstacles=(1, 10),
         block=0,
-        note="the paper's test distribution (the bundled planners' training range)",
+        note="the paper's test distribution (the arena planners' training range)",
     ),
     SuiteEntry(
         label="circle 5",
