@@ -15,6 +15,7 @@ from ._parity import torch_runner as torch_runner
 from ._parity import verify_parity as verify_parity
 from ._pipeline import export_run as export_run
 from ._pipeline import training_goal_range as training_goal_range
+from ._pipeline import training_obstacle_range as training_obstacle_range
 from ._quantize import quantize_int8 as quantize_int8
 from ._samples import Sample as Sample
 from ._samples import pack as pack

@@ -179,7 +179,10 @@ def export_onnx(
     ``fixed_obstacles=K``, exactly K obstacle rows per input (pad with mask 0; for accelerators
     that need static shapes; the batch axis stays dynamic). ``metadata`` may hold ``training``
     (scenario, config), ``provenance`` (merged over :func:`provenance`), ``checkpoint`` (path of
-    the source checkpoint: its sha256 is recorded), ``radius`` and ``v_pref`` defaults.
+    the source checkpoint: its sha256 is recorded), ``radius`` and ``v_pref`` defaults, the
+    trained ranges (``goal_range_m``, ``v_pref_range``, ``radius_range``) and
+    ``obstacle_range_m`` (m; default None: no obstacle range, the planner gives the graph every
+    obstacle; ``export_run`` measures it, :func:`exporters.training_obstacle_range`).
     ``onnx.checker`` runs on the result; the file is written atomically. Returns the spec
     written into ``metadata_props[`` :data:`~cdplan.runtime.METADATA_KEY` ``]``.
     """
@@ -204,6 +207,7 @@ def export_onnx(
         "radius",
         "v_pref",
         "goal_range_m",
+        "obstacle_range_m",
         "v_pref_range",
         "radius_range",
     }
@@ -211,9 +215,11 @@ def export_onnx(
     if unknown:
         raise ValueError(
             f"metadata: unknown keys {unknown}; expected training, provenance, checkpoint, "
-            f"radius, v_pref, goal_range_m, v_pref_range, radius_range"
+            f"radius, v_pref, goal_range_m, obstacle_range_m, v_pref_range, radius_range"
         )
     walls = module_wall_rows(module)
+    goal_range = float(meta.get("goal_range_m", ARENA_GOAL_DISTANCE_M))
+    obstacle_range = meta.get("obstacle_range_m")
     prov = provenance(meta.get("checkpoint"))
     prov.update(meta.get("provenance") or {})
     spec = ModelSpec(
@@ -224,7 +230,8 @@ def export_onnx(
         training=dict(meta.get("training") or {}),
         provenance=prov,
         reward=module_reward(module),
-        goal_range_m=float(meta.get("goal_range_m", ARENA_GOAL_DISTANCE_M)),
+        goal_range_m=goal_range,
+        obstacle_range_m=None if obstacle_range is None else float(obstacle_range),
         v_pref_range=_pair(meta.get("v_pref_range")),
         radius_range=_pair(meta.get("radius_range")),
         wall_radius=walls.radius,

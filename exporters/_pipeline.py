@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -61,6 +62,19 @@ def training_metadata(checkpoint: Path) -> dict[str, Any]:
     return out
 
 
+def _training_entries(training: dict[str, Any]) -> list[tuple[str, int, int]] | None:
+    """``(scenario, low, high)`` of each family the run trained on (None: no recorded scenario)."""
+    scenario = training.get("scenario")
+    if not isinstance(scenario, str):
+        return None
+    if scenario == "mix":
+        from cdplan.train.config import check_mix
+
+        return [(n, lo, hi) for n, _w, lo, hi in check_mix(training["config"]["scenario_mix"])]
+    obstacles = training.get("obstacles") or [1, 1]
+    return [(scenario, int(obstacles[0]), int(obstacles[1]))]
+
+
 def training_goal_range(training: dict[str, Any]) -> float:
     """The farthest start-to-goal distance (m) of the robot in the run's training scenario.
 
@@ -72,21 +86,53 @@ def training_goal_range(training: dict[str, Any]) -> float:
     from cdplan.runtime import ARENA_GOAL_DISTANCE_M
     from cdplan.sim import make_cases
 
-    scenario = training.get("scenario")
-    if not isinstance(scenario, str):
+    entries = _training_entries(training)
+    if entries is None:
         return ARENA_GOAL_DISTANCE_M
-    if scenario == "mix":
-        from cdplan.train.config import check_mix
-
-        entries = [(n, lo, hi) for n, _w, lo, hi in check_mix(training["config"]["scenario_mix"])]
-    else:
-        obstacles = training.get("obstacles") or [1, 1]
-        entries = [(scenario, int(obstacles[0]), int(obstacles[1]))]
     return max(
         float(np.hypot(*(np.subtract(c.robot_goal, c.robot_start))))
         for name, low, high in entries
         for c in make_cases(name, 64, (low, high), "train", 0)
     )
+
+
+#: Training cases per family, and the percentile of the robot-obstacle distances in them, that
+#: give a run's obstacle range (:func:`training_obstacle_range`).
+OBSTACLE_RANGE_CASES = 16
+OBSTACLE_RANGE_PERCENTILE = 95.0
+
+
+def training_obstacle_range(training: dict[str, Any]) -> float | None:
+    """The robot-obstacle distance (m) that :data:`OBSTACLE_RANGE_PERCENTILE` % of the obstacles
+    seen in the run's training scenario are within: the obstacle range of its graph.
+
+    Measured on the first :data:`OBSTACLE_RANGE_CASES` training cases of each family, the robot
+    driven by ORCA (a planner-independent stand-in for the learner's paths), every tick's centre
+    distances pooled; rounded up to 0.1 m. None (no range) for a run without a recorded scenario
+    or without obstacles. Why a range: docs/runtime.md, "Far obstacles".
+    """
+    from cdplan.sim import ORCAPolicy, make_cases, run_episode
+    from cdplan.sim.env import CrowdNavEnv
+
+    entries = _training_entries(training)
+    if entries is None:
+        return None
+    dist: list[np.ndarray] = []
+
+    def on_step(obs: Any, *_: Any) -> None:
+        rows = np.asarray(obs["obstacles"])[np.asarray(obs["obstacle_mask"]) > 0]
+        dist.append(np.hypot(*(rows[:, 0:2] - np.asarray(obs["robot_pos"])).T))
+
+    policy = ORCAPolicy()
+    for name, low, high in entries:
+        for i, case in enumerate(make_cases(name, OBSTACLE_RANGE_CASES, (low, high), "train", 0)):
+            env = CrowdNavEnv(scenario=name, obstacles=case.n_obstacles)
+            run_episode(env, policy, case, case_index=i, on_step=on_step)
+            env.close()
+    pooled = np.concatenate(dist) if dist else np.zeros(0)
+    if pooled.size == 0:
+        return None
+    return math.ceil(float(np.percentile(pooled, OBSTACLE_RANGE_PERCENTILE)) * 10) / 10
 
 
 def parity_samples(spec: Any, count: int, *, seed: int = 0) -> list[Sample]:
@@ -108,9 +154,14 @@ def export_run(
     samples: int = 1000,
     seed: int = 0,
     opset: int = 17,
+    obstacle_range: str | float | None = None,
     log: Callable[[str], None] = lambda msg: None,
 ) -> dict[str, Any]:
     """Export the trained module of ``source`` (run dir or .pt) to ``output`` and verify it.
+
+    ``obstacle_range``: the graph's obstacle range (spec ``ranges.obstacle_distance_m``): None
+    (default) for none, a distance in m, or ``"auto"`` for :func:`training_obstacle_range` of
+    the run's training scenario (how the bundled planners are exported).
 
     With ``quantize="int8"`` the int8 graph is written beside ``output`` as ``<stem>.int8.onnx``
     and compared with the float graph. Returns the report (also what ``cdplan export`` prints).
@@ -121,6 +172,15 @@ def export_run(
         raise ValueError(f"quantize: expected None or 'int8', got {quantize!r}")
     if samples < 1:
         raise ValueError(f"samples: expected >= 1, got {samples}")
+    if obstacle_range is not None and obstacle_range != "auto":
+        if isinstance(obstacle_range, bool) or not isinstance(obstacle_range, (int, float)):
+            raise ValueError(
+                f"obstacle_range: expected None, 'auto' or a distance > 0 m, got {obstacle_range!r}"
+            )
+        if not (math.isfinite(obstacle_range) and obstacle_range > 0):
+            raise ValueError(
+                f"obstacle_range: expected None, 'auto' or a distance > 0 m, got {obstacle_range!r}"
+            )
     checkpoint = resolve_checkpoint(source)
     log(f"loading {checkpoint}")
     module = load_decision_module(checkpoint)
@@ -134,6 +194,9 @@ def export_run(
             "training": training,
             "checkpoint": str(checkpoint),
             "goal_range_m": training_goal_range(training),
+            "obstacle_range_m": (
+                training_obstacle_range(training) if obstacle_range == "auto" else obstacle_range
+            ),
         },
         opset=opset,
         fixed_obstacles=fixed_obstacles,
@@ -146,6 +209,8 @@ def export_run(
         "state": spec.state_name,
         "inputs": list(spec.input_names),
         "fixed_obstacles": fixed_obstacles,
+        "goal_range_m": spec.goal_range_m,
+        "obstacle_range_m": spec.obstacle_range_m,
         "source_checkpoint": str(checkpoint),
         "source_checkpoint_sha256": spec.provenance["source_checkpoint_sha256"],
     }

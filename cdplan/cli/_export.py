@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +45,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=1000,
         help="parity observations, half from simulator rollouts, half random (default 1000)",
     )
+    p.add_argument(
+        "--obstacle-range",
+        default="none",
+        metavar="auto|none|M",
+        help="obstacles and walls farther than this from the robot are left out of what the "
+        "graph sees (spec format 5): auto = the distance within which 95%% of the obstacles of "
+        "the run's training scenario were (measured; the bundled planners), a distance in m, "
+        "or none (default: the graph sees every obstacle; docs/runtime.md, 'Far obstacles')",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the parity observations")
     p.add_argument("--opset", type=int, default=17, help="ONNX opset (>= 17, default 17)")
     p.add_argument("--json", metavar="PATH", default=None, help="also write the report as JSON")
@@ -58,6 +68,12 @@ def _print_report(report: dict[str, Any]) -> None:
     t = Table(title=f"cdplan export: {report['output']}", show_header=False)
     t.add_row("model", f"{report['backbone']} / state {report['state']}")
     t.add_row("inputs", ", ".join(report["inputs"]))
+    rng = report.get("obstacle_range_m")
+    t.add_row(
+        "ranges",
+        f"goals {report.get('goal_range_m', 0):.2f} m, obstacles "
+        + ("all" if rng is None else f"within {rng:.1f} m"),
+    )
     t.add_row(
         "obstacles",
         "dynamic" if report["fixed_obstacles"] is None else f"fixed {report['fixed_obstacles']}",
@@ -98,9 +114,23 @@ def _print_report(report: dict[str, Any]) -> None:
 def _check_args(args: argparse.Namespace) -> None:
     """Every argument error before torch is imported (that alone takes seconds)."""
     check_options(args, minimums={"--samples": 1, "--opset": 17, "--fixed-obstacles": 1})
+    args.obstacle_range = _obstacle_range(args.obstacle_range)
     if not Path(args.source).exists():
         raise ValueError(f"RUN_OR_CHECKPOINT: no such file or directory {args.source!r}")
     check_options(args, files=["-o/--output", "--json"])
+
+
+def _obstacle_range(text: str) -> str | float | None:
+    """``--obstacle-range`` text -> what ``export_run`` takes (ValueError naming the flag)."""
+    if text in ("auto", "none"):
+        return None if text == "none" else "auto"
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"--obstacle-range: expected auto, none or a distance > 0 m, got {text!r}")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
@@ -125,7 +155,9 @@ def run(args: argparse.Namespace) -> int:
         from exporters import export_run
 
         options = option_values(args, "quantize", "fixed_obstacles", "samples", "seed", "opset")
-        report = export_run(args.source, args.output, log=stage, **options)
+        report = export_run(
+            args.source, args.output, obstacle_range=args.obstacle_range, log=stage, **options
+        )
     _print_report(report)
     if args.json:
         atomic_write(args.json, json.dumps(report, indent=2) + "\n")

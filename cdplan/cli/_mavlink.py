@@ -78,7 +78,7 @@ def _options() -> DataclassOptions[Any]:
             "goal_world": "0,4 with --mock, else required",
             "start_world": "0,0; 0,-4 with --mock",
             "max_speed": "--v-pref",
-            "obstacle_sysids": "2-11",
+            "obstacle_sysids": "2-11; with --mock: the ids of all its vehicles",
         },
     )
 
@@ -211,6 +211,10 @@ def bridge_config(args: argparse.Namespace) -> tuple[Any, str | None]:
         start, goal = tuple(case.robot_start), tuple(case.robot_goal)
         if args.scenario == "long-route":  # the simulator's rule: 25 s + 1.5 L / v_pref
             base["time_limit_s"] = 25.0 + 1.5 * args.route_length / given.get("v_pref", 1.0)
+        # listen to every vehicle the mock flies (a long route has one set per patch), not
+        # only the default ids 2-11: an unheard obstacle is one the planner cannot avoid
+        first, n = mock.obstacle_sysid_base, max(mock.obstacle_vehicles, 10)
+        base["obstacle_sysids"] = tuple(range(first, first + n))
     config = options.build(
         args,
         base={"goal_world": goal, "start_world": start, **base},

@@ -57,6 +57,7 @@ from ._observation import WALL_DIM as WALL_DIM
 from ._observation import WALL_KEYS as WALL_KEYS
 from ._observation import Observation as Observation
 from ._observation import as_observation as as_observation
+from ._obstacle_range import within_range as within_range
 from ._planner import BUNDLED_MODELS as BUNDLED_MODELS
 from ._planner import DEFAULT_MODEL as DEFAULT_MODEL
 from ._planner import Planner as Planner

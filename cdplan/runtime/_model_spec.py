@@ -40,6 +40,11 @@ static_geometry      (version 3) how the graph sees walls: ``{"walls": "nearest-
                      the segment (:class:`~cdplan.runtime.WallRows`); versions 1-3: k = 1
 ===================  ============================================================================
 
+Version 5 adds the optional ``ranges`` field ``"obstacle_distance_m": R_o`` (m > 0): obstacles
+whose centre and walls whose nearest point is farther than ``R_o`` from the robot are left out
+of the graph's inputs (docs/runtime.md, "Far obstacles"). Absent (every file before version 5):
+nothing is left out.
+
 **Version history.**
 
 * **1** (cdplan 0.1 before the reward block; the bundled ``cd-lstm-rl`` / ``lstm-rl``): the keys
@@ -58,6 +63,9 @@ static_geometry      (version 3) how the graph sees walls: ``{"walls": "nearest-
   (required), so a graph can be trained to see each wall as several points along it (its
   extent and direction, not only its nearest point). Interface unchanged; a version-3 file is
   ``wall_points`` 1 and gives the same commands as before.
+* **5**: the ``ranges`` block may hold ``obstacle_distance_m``, the obstacle range of the
+  planner (the exporter writes the trained goal distance). Interface unchanged; a version-4
+  file has no obstacle range and gives the same commands as before.
 
 Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._layout`.
 """
@@ -79,8 +87,8 @@ from ._spec import StateSpec
 
 METADATA_KEY = "cdplan.spec"
 FORMAT_NAME = "cdplan.planner"
-FORMAT_VERSION = 4
-KNOWN_FORMAT_VERSIONS = (1, 2, 3, 4)
+FORMAT_VERSION = 5
+KNOWN_FORMAT_VERSIONS = (1, 2, 3, 4, 5)
 #: The wall encodings this runtime knows (the ``static_geometry`` block's ``walls``).
 WALL_ENCODINGS = ("nearest-point-rows",)
 #: The goal distance every arena-trained model saw: CrowdNav's robot starts at (0, -4) with the
@@ -114,6 +122,7 @@ _TOP_LEVEL_KEYS = {
     2: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges"},
     3: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
     4: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
+    5: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
 }
 #: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
 _ACTION_TOL = 1e-6
@@ -139,21 +148,28 @@ def _require(d: dict, key: str, kind: type | tuple[type, ...], where: str = "mod
     return value
 
 
-def _ranges(block: Any) -> dict[str, Any]:
+def _ranges(block: Any, version: int) -> dict[str, Any]:
     """``ModelSpec`` keyword arguments from a ``ranges`` block (None: the defaults)."""
     if block is None:
         return {}
     if not isinstance(block, dict):
         raise ValueError(f"model spec: field 'ranges' expected dict, got {block!r}")
-    unknown = sorted(set(block) - {"goal_distance_m", "v_pref", "radius"})
+    known = ["goal_distance_m", "v_pref", "radius"] + (
+        ["obstacle_distance_m"] if version >= 5 else []
+    )
+    unknown = sorted(set(block) - set(known))
     if unknown:
         raise ValueError(
-            f"model spec: ranges: unknown fields {unknown} (known: goal_distance_m, v_pref, radius)"
+            f"model spec: ranges: unknown fields {unknown} (known: {', '.join(known)})"
         )
     out: dict[str, Any] = {}
     where = "model spec 'ranges'"
-    if "goal_distance_m" in block:
-        out["goal_range_m"] = float(_require(block, "goal_distance_m", (int, float), where))
+    for key, name in (
+        ("goal_distance_m", "goal_range_m"),
+        ("obstacle_distance_m", "obstacle_range_m"),
+    ):
+        if key in block:
+            out[name] = float(_require(block, key, (int, float), where))
     for key in ("v_pref", "radius"):
         if key in block:
             pair = _require(block, key, list, where)
@@ -205,6 +221,9 @@ class ModelSpec:
     reward: RewardConstants = DEFAULT_REWARD
     #: The farthest goal seen in training (m); beyond it the planner steers to a carrot.
     goal_range_m: float = ARENA_GOAL_DISTANCE_M
+    #: Obstacles (centres) and walls (nearest points) farther than this from the robot (m) are
+    #: left out of the graph's inputs; None = none (every file before format 5).
+    obstacle_range_m: float | None = None
     #: Trained ``v_pref`` interval (m/s); None = exactly ``v_pref``.
     v_pref_range: tuple[float, float] | None = None
     #: Trained robot ``radius`` interval (m); None = exactly ``radius``.
@@ -237,6 +256,11 @@ class ModelSpec:
             raise ValueError(
                 f"model spec: ranges 'goal_distance_m' expected a number > 0, "
                 f"got {self.goal_range_m}"
+            )
+        r = self.obstacle_range_m
+        if r is not None and not (math.isfinite(r) and r > 0):
+            raise ValueError(
+                f"model spec: ranges 'obstacle_distance_m' expected a number > 0, got {r}"
             )
         # None means "exactly the default": stored as that interval so equal specs compare equal
         if self.v_pref_range is None:
@@ -309,6 +333,11 @@ class ModelSpec:
                 "goal_distance_m": float(self.goal_range_m),
                 "v_pref": [float(x) for x in self.v_pref_interval],
                 "radius": [float(x) for x in self.radius_interval],
+                **(
+                    {}
+                    if self.obstacle_range_m is None
+                    else {"obstacle_distance_m": float(self.obstacle_range_m)}
+                ),
             },
             "static_geometry": {
                 "walls": self.wall_encoding,
@@ -359,7 +388,7 @@ class ModelSpec:
                 reward = RewardConstants.from_dict(_require(d, "reward", dict))
             except ValueError as exc:
                 raise ValueError(f"model spec: {exc}") from None
-        ranges = _ranges(d.get("ranges") if version >= 2 else None)
+        ranges = _ranges(d.get("ranges") if version >= 2 else None, version)
         if version >= 3:
             ranges.update(_static_geometry(_require(d, "static_geometry", dict), version))
         state = _require(d, "state", dict)

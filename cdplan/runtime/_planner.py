@@ -35,6 +35,7 @@ from ._history import HistoryBuffer
 from ._layout import OUTPUT_NAMES, pack_inputs
 from ._model_spec import METADATA_KEY, RANGE_RTOL, ModelSpec
 from ._observation import Observation, as_observation
+from ._obstacle_range import within_range
 
 #: Bundled model name -> file in ``cdplan/models``.
 BUNDLED_MODELS: dict[str, str] = {"cd-lstm-rl": "cd-lstm-rl.onnx", "lstm-rl": "lstm-rl.onnx"}
@@ -138,6 +139,7 @@ class Planner:
         source: str = "<session>",
         goal_tolerance: float | None = None,
         carrot_m: float | None = None,
+        obstacle_range_m: float | None = None,
     ) -> None:
         self._session = session
         self.spec = spec
@@ -160,6 +162,16 @@ class Planner:
             )
         #: How far ahead (m) the moving carrot of a far goal sits.
         self.carrot_m = float(carrot_m)
+        if obstacle_range_m is None:
+            obstacle_range_m = spec.obstacle_range_m or math.inf
+        if not (obstacle_range_m > 0 and not math.isnan(obstacle_range_m)):
+            raise ValueError(
+                f"obstacle_range_m: expected a distance > 0 m (math.inf: every obstacle), "
+                f"got {obstacle_range_m}"
+            )
+        #: Obstacles (centres) and walls (nearest points) farther than this (m) from the robot
+        #: are left out of what the graph sees; ``math.inf``: none.
+        self.obstacle_range_m = float(obstacle_range_m)
         lo, hi = spec.v_pref_interval
         self._v_pref_lim = (lo * (1 - RANGE_RTOL), hi * (1 + RANGE_RTOL))
         lo, hi = spec.radius_interval
@@ -178,6 +190,7 @@ class Planner:
         threads: int = 1,
         goal_tolerance: float | None = None,
         carrot_m: float | None = None,
+        obstacle_range_m: float | None = None,
     ) -> Planner:
         """Load a planner: ``None`` = the bundled causal planner (:data:`DEFAULT_MODEL`), a
         bundled name (``"cd-lstm-rl"`` causal, ``"lstm-rl"`` non-causal) or a path to a .onnx.
@@ -186,7 +199,9 @@ class Planner:
         thread has the lowest latency; inter-op threads are always 1, execution sequential).
         ``goal_tolerance``: arrival distance in m (default: the robot radius, the training
         success rule). ``carrot_m``: distance of the far-goal carrot (default
-        :data:`CARROT_FRACTION` of the model's trained goal distance).
+        :data:`CARROT_FRACTION` of the model's trained goal distance). ``obstacle_range_m``:
+        obstacles and walls farther than this from the robot are left out (default: the
+        spec's obstacle range, none for files before format 5; ``math.inf``: keep every one).
         Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for a file that is
         not a cdplan planner graph this version understands (the message says why).
         """
@@ -210,11 +225,17 @@ class Planner:
             source=str(path),
             goal_tolerance=goal_tolerance,
             carrot_m=carrot_m,
+            obstacle_range_m=obstacle_range_m,
         )
 
     @classmethod
     def from_session(
-        cls, session: Any, *, goal_tolerance: float | None = None, carrot_m: float | None = None
+        cls,
+        session: Any,
+        *,
+        goal_tolerance: float | None = None,
+        carrot_m: float | None = None,
+        obstacle_range_m: float | None = None,
     ) -> Planner:
         """Wrap an existing ``onnxruntime.InferenceSession`` (your providers and options)."""
         if not hasattr(session, "get_modelmeta") or not hasattr(session, "run"):
@@ -226,6 +247,7 @@ class Planner:
             spec=_model_spec_from_session(session, "<session>"),
             goal_tolerance=goal_tolerance,
             carrot_m=carrot_m,
+            obstacle_range_m=obstacle_range_m,
         )
 
     @property
@@ -290,7 +312,8 @@ class Planner:
         return Command(velocity=v, action=int(action[i]), q=qi)
 
     def _prepare(self, o: Observation, field: str) -> tuple[Observation, bool]:
-        """Range checks, arrival and the far-goal carrot: ``(what the graph sees, reached)``."""
+        """Range checks, arrival, the far-goal carrot and the obstacle range: ``(what the graph
+        sees, reached)``."""
         # the common in-range case formats no message (this runs every tick)
         lo, hi = self._v_pref_lim
         if not lo <= o.v_pref <= hi:
@@ -308,6 +331,8 @@ class Planner:
         )
         if goal is not o.goal:
             o = dataclasses.replace(o, goal=goal)
+        if self.obstacle_range_m != math.inf and (o.n_obstacles or o.n_walls):
+            o = within_range(o, self.obstacle_range_m)
         return o, False
 
     # ----------------------------------------------------------------- decisions

@@ -85,6 +85,16 @@ def test_mavlink_defaults_and_the_command_filled_fields():
     assert config.connection == "udpin:127.0.0.1:14550" and config.trajectory_csv == "t.csv"
 
 
+def test_mock_obstacle_vehicles_are_all_heard():
+    # a long route flies one set per patch (3 x 5 here): all 15 ids, not only the default 2-11
+    config, _ = _mavlink("--mock", "px4", "--scenario", "long-route", "--route-length", "120")
+    assert config.obstacle_sysids == tuple(range(2, 17))
+    config, _ = _mavlink("--mock", "px4")
+    assert config.obstacle_sysids == tuple(range(2, 12))
+    config, _ = _mavlink("--mock", "px4", "--scenario", "long-route", "--obstacle-sysids", "2-4")
+    assert config.obstacle_sysids == (2, 3, 4)
+
+
 def test_mavlink_options_reach_the_config():
     config, key = _mavlink(
         *("--goal", "0,4", "--start", "1,-1", "--altitude", "3", "--dt", "0.5"),

@@ -58,6 +58,12 @@ def test_cdplan_export_writes_a_verified_graph(run_dir, tmp_path, capsys, cli_js
 def test_cdplan_export_errors(tmp_path, capsys):
     assert main(["export", str(tmp_path), "-o", str(tmp_path / "m.onnx")]) == 2
     assert "no model.pt or checkpoint.pt in run directory" in capsys.readouterr().err
+    bad = ["export", str(tmp_path), "-o", str(tmp_path / "m.onnx"), "--obstacle-range", "far"]
+    assert main(bad) == 2
+    assert capsys.readouterr().err == (
+        "cdplan export: error: --obstacle-range: expected auto, none or a distance > 0 m, "
+        "got 'far'\n"
+    )
     assert main(["export", str(tmp_path / "nope.pt"), "-o", str(tmp_path / "m.onnx")]) == 2
     assert capsys.readouterr().err == (
         "cdplan export: error: RUN_OR_CHECKPOINT: no such file or directory "

@@ -164,7 +164,7 @@ def _spec_dict(model: str | Path = ARENA / "lstm-rl.onnx") -> dict:
 @pytest.mark.parametrize("points", [5, 1])
 def test_format_4_records_the_wall_encoding(points):
     d = _spec_dict("lstm-rl" if points == 5 else ARENA / "lstm-rl.onnx")
-    assert d["format_version"] == 4
+    assert d["format_version"] == 5
     assert d["static_geometry"] == {
         "walls": "nearest-point-rows",
         "wall_radius": 0.0,
@@ -218,7 +218,7 @@ def test_format_3_needs_the_block_and_format_2_gets_the_default():
         ModelSpec.from_dict(d)
     d["format_version"] = 2
     assert ModelSpec.from_dict(d) == ModelSpec.from_dict(
-        {**d, "format_version": 4, "static_geometry": block}
+        {**d, "format_version": 5, "static_geometry": block}
     )
     with pytest.raises(ValueError, match=re.escape("unknown fields ['static_geometry']")):
         ModelSpec.from_dict({**d, "static_geometry": block})

@@ -278,3 +278,20 @@ def test_the_export_records_the_mix_goal_range(unbroken, tmp_path):
     assert spec.goal_range_m == pytest.approx(max(per_family))
     assert 8.0 < spec.goal_range_m <= 20.0  # open's routes reach 20 m
     assert spec.training["scenario"] == "mix"
+    assert spec.obstacle_range_m is None  # the default: no obstacle range
+
+
+def test_the_export_measures_the_obstacle_range_on_request(unbroken, tmp_path):
+    from cdplan.runtime import Planner
+    from exporters import export_run, training_obstacle_range
+
+    out, _ = unbroken
+    report = export_run(out, tmp_path / "m.onnx", samples=8, obstacle_range="auto")
+    spec = Planner.load(tmp_path / "m.onnx").spec
+    assert spec.obstacle_range_m == report["obstacle_range_m"] > 0
+    assert spec.obstacle_range_m == training_obstacle_range(spec.training)  # deterministic
+    export_run(out, tmp_path / "m7.onnx", samples=8, obstacle_range=7.5)
+    assert Planner.load(tmp_path / "m7.onnx").spec.obstacle_range_m == 7.5
+    assert training_obstacle_range({}) is None  # no recorded scenario: no range
+    with pytest.raises(ValueError, match=re.escape("obstacle_range: expected None, 'auto' or")):
+        export_run(out, tmp_path / "x.onnx", obstacle_range="far")
