@@ -172,15 +172,19 @@ def export_run(
         raise ValueError(f"quantize: expected None or 'int8', got {quantize!r}")
     if samples < 1:
         raise ValueError(f"samples: expected >= 1, got {samples}")
-    if obstacle_range is not None and obstacle_range != "auto":
-        if isinstance(obstacle_range, bool) or not isinstance(obstacle_range, (int, float)):
-            raise ValueError(
-                f"obstacle_range: expected None, 'auto' or a distance > 0 m, got {obstacle_range!r}"
-            )
-        if not (math.isfinite(obstacle_range) and obstacle_range > 0):
-            raise ValueError(
-                f"obstacle_range: expected None, 'auto' or a distance > 0 m, got {obstacle_range!r}"
-            )
+    if (
+        obstacle_range is not None
+        and obstacle_range != "auto"
+        and not (
+            isinstance(obstacle_range, (int, float))
+            and not isinstance(obstacle_range, bool)
+            and math.isfinite(obstacle_range)
+            and obstacle_range > 0
+        )
+    ):
+        raise ValueError(
+            f"obstacle_range: expected None, 'auto' or a distance > 0 m, got {obstacle_range!r}"
+        )
     checkpoint = resolve_checkpoint(source)
     log(f"loading {checkpoint}")
     module = load_decision_module(checkpoint)

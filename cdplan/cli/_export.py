@@ -68,10 +68,10 @@ def _print_report(report: dict[str, Any]) -> None:
     t = Table(title=f"cdplan export: {report['output']}", show_header=False)
     t.add_row("model", f"{report['backbone']} / state {report['state']}")
     t.add_row("inputs", ", ".join(report["inputs"]))
-    rng = report.get("obstacle_range_m")
+    rng = report["obstacle_range_m"]
     t.add_row(
         "ranges",
-        f"goals {report.get('goal_range_m', 0):.2f} m, obstacles "
+        f"goals {report['goal_range_m']:.2f} m, obstacles "
         + ("all" if rng is None else f"within {rng:.1f} m"),
     )
     t.add_row(

@@ -47,7 +47,8 @@ nothing is left out.
 
 **Version history.**
 
-* **1** (cdplan 0.1 before the reward block; the bundled ``cd-lstm-rl`` / ``lstm-rl``): the keys
+* **1** (cdplan 0.1 before the reward block; the previously bundled arena planners,
+  ``tests/runtime/data/arena/``): the keys
   above without ``reward``; the constants were implied. Still read: a version-1 spec gets
   :data:`~cdplan.runtime.DEFAULT_REWARD` (the constants every version-1 model was trained and
   exported with), and its graph is used unchanged.
@@ -64,8 +65,8 @@ nothing is left out.
   extent and direction, not only its nearest point). Interface unchanged; a version-3 file is
   ``wall_points`` 1 and gives the same commands as before.
 * **5**: the ``ranges`` block may hold ``obstacle_distance_m``, the obstacle range of the
-  planner (the exporter writes the trained goal distance). Interface unchanged; a version-4
-  file has no obstacle range and gives the same commands as before.
+  planner (``cdplan export --obstacle-range``; the default export writes none). Interface
+  unchanged; a version-4 file has no obstacle range and gives the same commands as before.
 
 Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._layout`.
 """

@@ -2,12 +2,12 @@
 
 A value network knows the distances it saw in training. Obstacles tens of metres away (a long
 route's next crowd, far traffic) are outside that experience and were measured to unsettle the
-decision in open space: on 120 m routes through three crowd patches the bundled causal planner
-wandered and timed out in 5 of 6 seeded cases, and reached all 6 with the obstacles beyond 20 m
-left out (docs/runtime.md, "Far obstacles"). So :class:`cdplan.runtime.Planner` hands the graph
-only the obstacles whose centre, and the walls whose nearest point, is within
-``ModelSpec.obstacle_range_m`` of the robot (format 5; the exporter writes the trained goal
-distance). Files before format 5 have no range and see everything, as before.
+decision in open space: on 120 m routes through three crowd patches the bundled planners
+arrived in 1 of 6 (causal) and 0 of 6 (non-causal) seeded cases with every obstacle in view, and
+in 9 of 12 and 12 of 12 with those beyond 10.4 m left out (docs/runtime.md, "Far obstacles"). So
+:class:`cdplan.runtime.Planner` hands the graph only the obstacles whose centre, and the walls
+whose nearest point, is within ``ModelSpec.obstacle_range_m`` of the robot (format 5; written by
+``cdplan export --obstacle-range``). Files without a range see everything, as before.
 """
 
 from __future__ import annotations
@@ -25,10 +25,7 @@ def within_range(obs: Observation, range_m: float) -> Observation:
     than ``range_m`` (m) from the robot; ``obs`` itself when nothing is that far."""
     pos = obs.robot_pos
     keep_o = np.hypot(*(obs.obstacles[:, OBSTACLE_POS] - pos).T) <= range_m
-    if obs.n_walls:
-        keep_w = np.hypot(*(nearest_wall_points(pos, obs.walls) - pos).T) <= range_m
-    else:
-        keep_w = np.ones(0, dtype=bool)
+    keep_w = np.hypot(*(nearest_wall_points(pos, obs.walls) - pos).T) <= range_m
     if keep_o.all() and keep_w.all():
         return obs
     return dataclasses.replace(obs, obstacles=obs.obstacles[keep_o], walls=obs.walls[keep_w])

@@ -164,7 +164,7 @@ class Planner:
         self.carrot_m = float(carrot_m)
         if obstacle_range_m is None:
             obstacle_range_m = spec.obstacle_range_m or math.inf
-        if not (obstacle_range_m > 0 and not math.isnan(obstacle_range_m)):
+        if not obstacle_range_m > 0:  # NaN fails this too
             raise ValueError(
                 f"obstacle_range_m: expected a distance > 0 m (math.inf: every obstacle), "
                 f"got {obstacle_range_m}"
