@@ -155,6 +155,7 @@ def export_run(
     seed: int = 0,
     opset: int = 17,
     obstacle_range: str | float | None = None,
+    predictor: str | os.PathLike[str] | None = None,
     log: Callable[[str], None] = lambda msg: None,
 ) -> dict[str, Any]:
     """Export the trained module of ``source`` (run dir or .pt) to ``output`` and verify it.
@@ -162,6 +163,11 @@ def export_run(
     ``obstacle_range``: the graph's obstacle range (spec ``ranges.obstacle_distance_m``): None
     (default) for none, a distance in m, or ``"auto"`` for :func:`training_obstacle_range` of
     the run's training scenario (how the bundled planners are exported).
+
+    ``predictor``: an ``.npz`` of :func:`cdplan.train.predictor.save_predictor`; the graph's
+    look-ahead then moves the obstacles with that learned model instead of at constant
+    velocity (states with an observation lag 1 only). Recorded in the spec's provenance
+    (``lookahead``: kind, the file's sha256 and the model's config).
 
     With ``quantize="int8"`` the int8 graph is written beside ``output`` as ``<stem>.int8.onnx``
     and compared with the float graph. Returns the report (also what ``cdplan export`` prints).
@@ -188,6 +194,18 @@ def export_run(
     checkpoint = resolve_checkpoint(source)
     log(f"loading {checkpoint}")
     module = load_decision_module(checkpoint)
+    lookahead = {"kind": "constant-velocity"}
+    if predictor is not None:
+        from cdplan.train.predictor import load_predictor
+
+        model = load_predictor(predictor)
+        module.set_predictor(model)
+        lookahead = {
+            "kind": "learned",
+            "predictor": str(predictor),
+            "predictor_sha256": sha256_file(predictor),
+            "config": model.config(),
+        }
     output = Path(output)
     log(f"exporting to {output}")
     training = training_metadata(checkpoint)
@@ -197,6 +215,7 @@ def export_run(
         metadata={
             "training": training,
             "checkpoint": str(checkpoint),
+            **({"provenance": {"lookahead": lookahead}} if predictor is not None else {}),
             "goal_range_m": training_goal_range(training),
             "obstacle_range_m": (
                 training_obstacle_range(training) if obstacle_range == "auto" else obstacle_range
@@ -215,6 +234,7 @@ def export_run(
         "fixed_obstacles": fixed_obstacles,
         "goal_range_m": spec.goal_range_m,
         "obstacle_range_m": spec.obstacle_range_m,
+        "lookahead": lookahead,
         "source_checkpoint": str(checkpoint),
         "source_checkpoint_sha256": spec.provenance["source_checkpoint_sha256"],
     }

@@ -54,6 +54,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "the run's training scenario were (measured; the bundled planners), a distance in m, "
         "or none (default: the graph sees every obstacle; docs/runtime.md, 'Far obstacles')",
     )
+    p.add_argument(
+        "--predictor",
+        default=None,
+        metavar="NPZ",
+        help="a learned one-step obstacle model (tools/obstacle_predictor.py fit) for the "
+        "look-ahead instead of constant velocity; states with S_{t-1} (e.g. v6) only "
+        "(docs/reproduction.md, 'The causal question')",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the parity observations")
     p.add_argument("--opset", type=int, default=17, help="ONNX opset (>= 17, default 17)")
     p.add_argument("--json", metavar="PATH", default=None, help="also write the report as JSON")
@@ -73,6 +81,13 @@ def _print_report(report: dict[str, Any]) -> None:
         "ranges",
         f"goals {report['goal_range_m']:.2f} m, obstacles "
         + ("all" if rng is None else f"within {rng:.1f} m"),
+    )
+    look = report["lookahead"]
+    t.add_row(
+        "look-ahead",
+        "constant velocity"
+        if look["kind"] == "constant-velocity"
+        else f"learned obstacle model {look['predictor']}",
     )
     t.add_row(
         "obstacles",
@@ -156,7 +171,12 @@ def run(args: argparse.Namespace) -> int:
 
         options = option_values(args, "quantize", "fixed_obstacles", "samples", "seed", "opset")
         report = export_run(
-            args.source, args.output, obstacle_range=args.obstacle_range, log=stage, **options
+            args.source,
+            args.output,
+            obstacle_range=args.obstacle_range,
+            predictor=args.predictor,
+            log=stage,
+            **options,
         )
     _print_report(report)
     if args.json:

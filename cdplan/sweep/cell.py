@@ -109,7 +109,7 @@ def _evaluate(task: CellTask) -> dict[str, Any]:
     label = task.cell.id
     result = evaluate(
         [resolve_model(f"{label}={task.run_dir}")],
-        task.eval.test_sets(),
+        task.eval.test_sets(task.cell.scenario),
         jobs=1,
         progress=False,
         n_resamples=task.eval.bootstrap,

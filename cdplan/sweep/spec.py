@@ -13,7 +13,8 @@ A spec has these tables (docs/sweeps.md has a full example):
 * ``[export]``: ``samples`` and ``seed`` of the export's parity check (``cdplan export``'s);
 * ``[eval]``: the test set (``scenario``, ``cases``, ``obstacles``, ``seed``, optional
   ``attack``; the split is always ``test``), ``bootstrap`` resamples and the ``metrics`` of the
-  table.
+  table. ``scenario = "training"`` tests each cell on its own training scenario (the paper's
+  Table 6: circle-crossing cells on circle-crossing cases, square on square).
 
 Every cell's config is built (and so validated by ``TrainConfig``) when the spec is parsed, so a
 bad value is reported before any work. Errors are ``ValueError`` naming the table and key.
@@ -44,6 +45,8 @@ _SWEEP_KEYS = ("name", "out", "backend", "jobs", "torch_threads")
 _EXPORT_KEYS = ("samples", "seed")
 _EVAL_KEYS = ("scenario", "cases", "obstacles", "split", "seed", "attack", "bootstrap", "metrics")
 _TRAIN_FIELDS = {f.name: f for f in dataclasses.fields(TrainConfig)}
+#: ``[eval] scenario`` value: test each cell on its own training scenario.
+TRAINING_SCENARIO = "training"
 
 
 def _unknown_keys(table: str, given: Mapping[str, Any], allowed: Sequence[str]) -> None:
@@ -103,15 +106,24 @@ class EvalSpec:
     bootstrap: int = 2000
     metrics: tuple[str, ...] = DEFAULT_METRICS
 
-    def test_sets(self) -> list[Any]:
-        """The :class:`cdplan.eval.testsets.TestSet` list (one per obstacle spec)."""
+    def test_sets(self, training_scenario: str | None = None) -> list[Any]:
+        """The :class:`cdplan.eval.testsets.TestSet` list (one per obstacle spec).
+
+        ``training_scenario``: the cell's, used when ``scenario`` is ``"training"``."""
         from cdplan.eval.testsets import parse_attack, parse_obstacles, sets_for
 
+        scenario = self.scenario
+        if scenario == TRAINING_SCENARIO:
+            if training_scenario is None:
+                raise ValueError(
+                    "eval.scenario: 'training' needs the cell's training scenario (none given)"
+                )
+            scenario = training_scenario
         return sets_for(
             parse_obstacles(self.obstacles, "eval.obstacles"),
             self.cases,
             seed=self.seed,
-            scenario=self.scenario,
+            scenario=scenario,
             attack=parse_attack(self.attack, "eval.attack"),
         )
 
@@ -258,14 +270,17 @@ def _eval(given: Mapping[str, Any]) -> EvalSpec:
             )
         d["metrics"] = tuple(m)
     spec = EvalSpec(**d)
-    if spec.scenario not in SCENARIOS:
-        raise ValueError(f"eval.scenario: expected one of {list(SCENARIOS)}, got {spec.scenario!r}")
+    if spec.scenario not in (*SCENARIOS, TRAINING_SCENARIO):
+        raise ValueError(
+            f"eval.scenario: expected one of {[*SCENARIOS, TRAINING_SCENARIO]}, "
+            f"got {spec.scenario!r}"
+        )
     for key in ("cases", "bootstrap"):
         if getattr(spec, key) < 1:
             raise ValueError(f"eval.{key}: expected >= 1, got {getattr(spec, key)}")
     if spec.seed < 0:
         raise ValueError(f"eval.seed: expected >= 0, got {spec.seed}")
-    spec.test_sets()  # obstacles and attack errors now, not in the first cell
+    spec.test_sets(SCENARIOS[0])  # obstacles and attack errors now, not in the first cell
     return spec
 
 

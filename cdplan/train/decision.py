@@ -69,6 +69,7 @@ class DecisionModule(nn.Module):
         gamma: float = 0.9,
         reward: RewardConstants | dict | None = None,
         wall_rows: WallRows | dict | None = None,
+        predictor: nn.Module | None = None,
     ):
         super().__init__()
         if not dt > 0:
@@ -100,6 +101,10 @@ class DecisionModule(nn.Module):
         #: How the module's inputs show walls (packing only: the graph sees obstacle rows).
         self.wall_rows = wall_rows
         self.value = ValueNetwork(backbone=backbone, spec=self.spec)
+        #: Learned one-step obstacle model of the look-ahead (:mod:`cdplan.train.predictor`),
+        #: or None for constant velocity; see :meth:`set_predictor`.
+        self.predictor: nn.Module | None = None
+        self.set_predictor(predictor)
         self.input_names = list(graph_input_names(self.spec))
         self.output_names = list(OUTPUT_NAMES)
         self.register_buffer(
@@ -129,6 +134,19 @@ class DecisionModule(nn.Module):
             ),
         }
 
+    def set_predictor(self, predictor: nn.Module | None) -> None:
+        """Propagate the look-ahead's obstacles with ``predictor`` (an
+        :class:`~cdplan.train.predictor.ObstaclePredictor`: (S_{t-1}, S_t) -> next velocities)
+        instead of constant velocity; None restores constant velocity. The state must carry
+        S_{t-1} (observation lag 1: the graph input ``obstacles_lag1``). Not part of
+        :meth:`config`: a study option, recorded in an export's provenance by its tool."""
+        if predictor is not None and 1 not in self.spec.history_obs_lags:
+            raise ValueError(
+                f"predictor: state {self.state!r} has no observation lag 1 (S_{{t-1}}) to predict "
+                "from; use a state with obstacles_lag1, e.g. 'v6'"
+            )
+        self.predictor = predictor
+
     def reapply_constraints(self) -> None:
         """Restore the encoder's frozen weights (the LSTM ``is_pad`` column); call after each
         optimizer step.
@@ -153,7 +171,8 @@ class DecisionModule(nn.Module):
 
         ``next_obstacle_velocity`` [B, N, 2] (training only, ``TrainConfig.oracle_lookahead``):
         the obstacles' true velocities over the next step, used instead of their current ones
-        to propagate them (the exported graph never gets it: constant velocity).
+        to propagate them (the exported graph never gets it: constant velocity, or the
+        :attr:`predictor`'s velocities when one is set).
         Returns ``(obstacles, mask, velocities, robot_next, obstacles_next, reward)``.
         """
         spec = self.spec
@@ -162,6 +181,11 @@ class DecisionModule(nn.Module):
             raise ValueError(
                 f"history: state {self.state!r} expects {n_hist} history tensors "
                 f"{self.input_names[3:]}, got {len(history)}"
+            )
+        if next_obstacle_velocity is None and self.predictor is not None:
+            j = 3 * spec.history_obs_lags.index(1)  # robot, obstacles, mask of S_{t-1}
+            next_obstacle_velocity = self.predictor(
+                obstacles, obstacle_mask, history[j + 1], history[j + 2]
             )
         obst, mask = append_pad_row(robot, obstacles, obstacle_mask)
         vel = self.action_velocities(robot)

@@ -69,3 +69,66 @@ def test_cdplan_export_errors(tmp_path, capsys):
         "cdplan export: error: RUN_OR_CHECKPOINT: no such file or directory "
         f"{str(tmp_path / 'nope.pt')!r}\n"
     )
+
+
+def test_cdplan_export_with_a_learned_obstacle_model(tmp_path, cli_json):
+    import numpy as np
+
+    from cdplan.runtime import HistoryBuffer, as_observation, pack_inputs
+    from cdplan.sim import CrowdNavEnv, make_cases
+    from cdplan.train.predictor import ObstaclePredictor, save_predictor
+
+    torch.manual_seed(0)
+    run = tmp_path / "v6"
+    run.mkdir()
+    save_torch_atomic(
+        run / "model.pt",
+        model_payload(
+            DecisionModule(backbone="lstm-rl", state="v6"),
+            {"scenario": "circle-crossing", "seed": 0},
+        ),
+    )
+    model = ObstaclePredictor(neighbours=2, hidden=8)
+    torch.nn.init.normal_(model.net[-1].weight, std=0.5)  # not constant velocity
+    save_predictor(model, tmp_path / "p.npz")
+    plain, learned = tmp_path / "cv.onnx", tmp_path / "learned.onnx"
+    assert main(["export", str(run), "-o", str(plain), "--samples", "40"]) == 0
+    report = cli_json(
+        [
+            *("export", str(run), "-o", str(learned), "--samples", "120"),
+            *("--predictor", str(tmp_path / "p.npz"), "--json", str(tmp_path / "r.json")),
+        ],
+        tmp_path / "r.json",
+    )
+    assert report["ok"] and report["parity"]["mismatches"] == 0
+    assert report["lookahead"]["kind"] == "learned"
+    assert report["lookahead"]["config"] == model.config()
+    spec = Planner.load(learned).spec
+    assert (
+        spec.provenance["lookahead"]["predictor_sha256"] == report["lookahead"]["predictor_sha256"]
+    )
+    assert "lookahead" not in Planner.load(plain).spec.provenance
+    # the graph moves the obstacles with the model: q differs from the constant-velocity graph
+    (case,) = make_cases("circle-crossing", 1, (5, 5), "test", 0)
+    env = CrowdNavEnv(obstacles=5)
+    o0 = as_observation(env.reset(options={"case": case})[0])
+    o1 = as_observation(env.step(np.array([0.0, 0.5]))[0])
+    h = HistoryBuffer.for_decisions(spec.state)
+    h.begin(o0)
+    h.push(o0, np.array([0.0, 0.5]))
+    h.begin(o1)
+    feed = pack_inputs(spec.state, (o1,), histories=(h,))
+    q_cv = Planner.load(plain).session.run(["q"], feed)[0]
+    q_learned = Planner.load(learned).session.run(["q"], feed)[0]
+    assert not np.allclose(q_cv, q_learned)
+
+
+def test_cdplan_export_predictor_needs_a_lag1_state(run_dir, tmp_path, capsys):
+    from cdplan.train.predictor import ObstaclePredictor, save_predictor
+
+    save_predictor(ObstaclePredictor(), tmp_path / "p.npz")
+    args = ["export", str(run_dir), "-o", str(tmp_path / "m.onnx"), "--predictor"]
+    assert main([*args, str(tmp_path / "p.npz")]) == 2
+    assert "predictor: state 'causal' has no observation lag 1" in capsys.readouterr().err
+    assert main([*args, str(tmp_path / "none.npz")]) == 2
+    assert "predictor: no such file" in capsys.readouterr().err

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from cdplan._scenarios import SCENARIOS
+from cdplan.sweep.runner import tasks_for
 from cdplan.sweep.spec import load_spec, parse_spec
 from cdplan.train.config import PRESETS, TrainConfig
 
@@ -188,6 +189,11 @@ def _error(spec_data, path: str, value, message: str) -> None:
             "them (1,2,3 or 1-4,6-13), got '1-'",
         ),
         (
+            "eval.scenario",
+            "circle",
+            f"eval.scenario: expected one of {[*SCENARIOS, 'training']}, got 'circle'",
+        ),
+        (
             "eval.attack",
             "0.1",
             "eval.attack: expected P,DELTA with P the attack probability in [0, 1] (or a "
@@ -219,8 +225,34 @@ def test_load_spec_errors(tmp_path):
         load_spec(bad)
 
 
+def test_eval_on_the_training_scenario(spec_data):
+    grid = {**spec_data["grid"], "scenario": ["circle-crossing", "square-crossing"]}
+    spec = parse_spec({**spec_data, "grid": grid, "eval": {"scenario": "training", "cases": 7}})
+    tasks = tasks_for(spec)
+    for t in tasks:
+        (test,) = t.eval.test_sets(t.cell.scenario)
+        assert test.scenario == t.cell.scenario and test.cases == 7
+    assert {t.cell.scenario for t in tasks} == {"circle-crossing", "square-crossing"}
+    assert spec.eval.to_dict()["scenario"] == "training"
+    with pytest.raises(ValueError, match=re.escape("eval.scenario: 'training' needs the cell's")):
+        spec.eval.test_sets()
+
+
+EXAMPLES = Path(__file__).parents[2] / "examples" / "sweeps"
+
+
 def test_the_example_spec_parses():
-    spec = load_spec(Path(__file__).parents[2] / "examples" / "sweeps" / "table7.toml")
+    spec = load_spec(EXAMPLES / "table7.toml")
     assert spec.name == "table7" and len(spec.cells) == 21
     assert spec.cells[0].id == "lstm-rl-causal-circle-crossing-s0-fast"
     assert spec.cells[0].config == TrainConfig(**PRESETS["fast"], state="causal", seed=0)
+
+
+def test_the_table6_and_table8_specs_parse():
+    t6 = load_spec(EXAMPLES / "table6.toml")
+    assert len(t6.cells) == 36 and t6.eval.scenario == "training" and t6.eval.cases == 1500
+    assert {c.backbone for c in t6.cells} == {"sarl", "crit-lstm", "lstm-rl"}
+    assert {c.scenario for c in t6.cells} == {"circle-crossing", "square-crossing"}
+    t8 = load_spec(EXAMPLES / "table8.toml")
+    assert len(t8.cells) == 12 and {c.preset for c in t8.cells} == {"orea", "icarl"}
+    assert all(c.config.orea_drop == 0.2 for c in t8.cells if c.preset == "orea")
