@@ -103,16 +103,15 @@ class ObstaclePredictor(nn.Module):
         self.hidden = int(hidden)
         self.dt = float(dt)
         self.match_radius_m = float(match_radius_m)
-        self.net = nn.Sequential(
+        first, middle, last = (
             nn.Linear(self.feature_dim, hidden),
-            nn.ReLU(),
             nn.Linear(hidden, hidden),
-            nn.ReLU(),
             nn.Linear(hidden, 2),
         )
         # start as constant velocity (delta 0): fitting learns the correction to it
-        nn.init.zeros_(self.net[-1].weight)
-        nn.init.zeros_(self.net[-1].bias)
+        nn.init.zeros_(last.weight)
+        nn.init.zeros_(last.bias)
+        self.net = nn.Sequential(first, nn.ReLU(), middle, nn.ReLU(), last)
 
     @property
     def feature_dim(self) -> int:
@@ -167,7 +166,9 @@ class ObstaclePredictor(nn.Module):
         uk = u.unsqueeze(2)
         per_nb = torch.cat([_rotate(rel_p, uk), _rotate(rel_v, uk), r_sum, present], dim=-1)
         own = torch.cat([speed.unsqueeze(-1), _rotate(v_prev, u), r.unsqueeze(-1)], dim=-1)
-        feats = torch.cat([own, per_nb.flatten(2)], dim=-1)
+        # explicit sizes, not flatten's -1: ONNX cannot infer -1 when N = 0
+        flat = per_nb.reshape(per_nb.shape[0], per_nb.shape[1], 6 * k)
+        feats = torch.cat([own, flat], dim=-1)
         return feats, u, at_rest
 
     def forward(

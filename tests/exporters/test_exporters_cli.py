@@ -121,6 +121,16 @@ def test_cdplan_export_with_a_learned_obstacle_model(tmp_path, cli_json):
     q_cv = Planner.load(plain).session.run(["q"], feed)[0]
     q_learned = Planner.load(learned).session.run(["q"], feed)[0]
     assert not np.allclose(q_cv, q_learned)
+    # any obstacle count, 0 included, in the runtime
+    import dataclasses
+
+    planner = Planner.load(learned)
+    many = np.concatenate([o1.obstacles, o1.obstacles + [2.0, 2.0, 0.0, 0.0, 0.0]])
+    for rows in (o1.obstacles[:0], o1.obstacles[:1], many):
+        planner.reset()
+        for _ in range(2):
+            cmd = planner.step(dataclasses.replace(o1, obstacles=rows))
+        assert np.all(np.isfinite(cmd.velocity))
 
 
 def test_cdplan_export_predictor_needs_a_lag1_state(run_dir, tmp_path, capsys):
