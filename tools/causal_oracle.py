@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from cdplan._text import paired_cells
 from cdplan.eval.stats import bootstrap_ci, paired_difference
 from cdplan.eval.testsets import TestSet, parse_obstacle_item
 from cdplan.sim.cases import check_obstacles
@@ -132,10 +133,6 @@ def by_state(results: Sequence[dict[str, Any]], seed: int = 0) -> list[dict[str,
     return out
 
 
-def _ci(ci: Sequence[float] | None) -> str:
-    return "" if ci is None else f" [{ci[0]:+.3f}, {ci[1]:+.3f}]"
-
-
 def table(results: Sequence[dict[str, Any]], seed: int = 0) -> str:
     """Markdown: one row per run, then one per state."""
     head = (
@@ -144,24 +141,18 @@ def table(results: Sequence[dict[str, Any]], seed: int = 0) -> str:
     )
     lines = [head.format(what="run")]
     for r in results:
-        c = r["change"]
-        lines.append(
-            f"| {r['backbone']} {r['state']} s{r['seed']} | {r['cv']['success_rate']:.3f} "
-            f"| {r['oracle']['success_rate']:.3f} | {c['success_rate']['difference']:+.3f}"
-            f"{_ci(c['success_rate']['ci95'])} | {r['cv']['collision_rate']:.3f} "
-            f"| {r['oracle']['collision_rate']:.3f} | {c['collision_rate']['difference']:+.3f}"
-            f"{_ci(c['collision_rate']['ci95'])} |"
-        )
+        cells = [
+            paired_cells(r["cv"][f"{o}_rate"], r["oracle"][f"{o}_rate"], r["change"][f"{o}_rate"])
+            for o in ("success", "collision")
+        ]
+        lines.append(f"| {r['backbone']} {r['state']} s{r['seed']} | {' | '.join(cells)} |")
     lines += ["", head.format(what="state (mean of runs; change paired over all cases)")]
     for s in by_state(results, seed):
-        lines.append(
-            f"| {s['backbone']} {s['state']} ({s['runs']} runs) | {s['cv_success_rate']:.3f} "
-            f"| {s['oracle_success_rate']:.3f} | {s['change_success_rate']['difference']:+.3f}"
-            f"{_ci(s['change_success_rate']['ci95'])} | {s['cv_collision_rate']:.3f} "
-            f"| {s['oracle_collision_rate']:.3f} | "
-            f"{s['change_collision_rate']['difference']:+.3f}"
-            f"{_ci(s['change_collision_rate']['ci95'])} |"
-        )
+        cells = [
+            paired_cells(s[f"cv_{o}_rate"], s[f"oracle_{o}_rate"], s[f"change_{o}_rate"])
+            for o in ("success", "collision")
+        ]
+        lines.append(f"| {s['backbone']} {s['state']} ({s['runs']} runs) | {' | '.join(cells)} |")
     return "\n".join(lines)
 
 

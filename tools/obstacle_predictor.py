@@ -30,10 +30,10 @@ import numpy as np
 BANDS = ((0, 1), (1, 5), (5, 30), (30, None))
 
 
-def _band(data: dict[str, np.ndarray], steps: int, lo: int, hi: int | None) -> dict[str, Any]:
-    n = data["mask"].shape[0]
-    tick = np.arange(n) % steps
-    keep = (tick >= lo) & (tick < (steps if hi is None else hi))
+def _band(data: dict[str, np.ndarray], steps: int, lo: int, stop: int) -> dict[str, Any]:
+    """The samples of ticks ``[lo, stop)`` of every crowd (``steps`` ticks each)."""
+    tick = np.arange(data["mask"].shape[0]) % steps
+    keep = (tick >= lo) & (tick < stop)
     return {k: v[keep] for k, v in data.items()}
 
 
@@ -76,16 +76,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     save_predictor(model, args.out)
     errors = {"all": prediction_errors(model, val)}
     for lo, hi in BANDS:
-        name = f"ticks {lo}-{'end' if hi is None else hi - 1}"
-        errors[name] = prediction_errors(model, _band(val, args.steps, lo, hi))
+        stop = args.steps if hi is None else min(hi, args.steps)
+        if lo >= stop:
+            continue  # a band past the crowds' last tick
+        band = _band(val, args.steps, lo, stop)
+        errors[f"ticks {lo}-{stop - 1}"] = prediction_errors(model, band)
     print("| val ticks | constant velocity | linear | learned | learned / cv |")
     print("|---|---:|---:|---:|---:|")
     for name, e in errors.items():
         cv = e["constant_velocity"]
-        print(
-            f"| {name} | {cv:.5f} | {e['linear']:.5f} | {e['learned']:.5f} "
-            f"| {e['learned'] / cv:.3f} |"
-        )
+        ratio = f"{e['learned'] / cv:.3f}" if cv > 0 else "-"
+        print(f"| {name} | {cv:.5f} | {e['linear']:.5f} | {e['learned']:.5f} | {ratio} |")
     secs = time.perf_counter() - t0
     print(f"wrote {args.out} ({secs:.0f} s)")
     if args.json:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from cdplan._text import paired_cells
 from cdplan.eval.stats import paired_difference
 
 OUTCOMES = ("success", "collision")
@@ -79,9 +80,7 @@ def compare(path: str, base: str, other: str) -> dict[str, Any]:
 
 
 def _cell(d: dict[str, Any], base: str, other: str) -> str:
-    c = d["change"]
-    ci = "" if c["ci95"] is None else f" [{c['ci95'][0]:+.3f}, {c['ci95'][1]:+.3f}]"
-    return f"{d[base]:.3f} | {d[other]:.3f} | {c['difference']:+.3f}{ci}"
+    return paired_cells(d[base], d[other], d["change"])
 
 
 def table(results: Sequence[dict[str, Any]], base: str, other: str) -> str:
