@@ -125,7 +125,7 @@ def test_cdplan_export_with_a_learned_obstacle_model(tmp_path, cli_json):
     import dataclasses
 
     planner = Planner.load(learned)
-    many = np.concatenate([o1.obstacles, o1.obstacles + [2.0, 2.0, 0.0, 0.0, 0.0]])
+    many = np.concatenate([o1.obstacles, o1.obstacles + np.array([2.0, 2.0, 0.0, 0.0, 0.0])])
     for rows in (o1.obstacles[:0], o1.obstacles[:1], many):
         planner.reset()
         for _ in range(2):
