@@ -36,12 +36,3 @@ def value_text(x: Any, spec: str = ".3f") -> str:
     """``x`` formatted with ``spec``; ``"-"`` for ``None`` (a metric with no value, such as the
     nav time of a set without a success)."""
     return "-" if x is None else format(x, spec)
-
-
-def paired_cells(base: float, other: float, change: dict[str, Any]) -> str:
-    """``"0.930 | 0.952 | +0.022 [+0.004, +0.042]"``: two rates and their paired change
-    (:func:`cdplan.eval.stats.paired_difference`'s ``difference`` and ``ci95``), as three
-    markdown cells."""
-    ci = change.get("ci95")
-    span = "" if ci is None else f" [{ci[0]:+.3f}, {ci[1]:+.3f}]"
-    return f"{base:.3f} | {other:.3f} | {change['difference']:+.3f}{span}"

@@ -37,8 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from cdplan._text import paired_cells
-from cdplan.eval.stats import bootstrap_ci, paired_difference
+from cdplan.eval.stats import bootstrap_ci, paired_cells, paired_difference
 from cdplan.eval.testsets import TestSet, parse_obstacle_item
 from cdplan.sim.cases import check_obstacles
 from cdplan.train.checkpoint import load_decision_module, load_payload

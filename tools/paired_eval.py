@@ -21,8 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from cdplan._text import paired_cells
-from cdplan.eval.stats import paired_difference
+from cdplan.eval.stats import paired_cells, paired_difference
 
 OUTCOMES = ("success", "collision")
 

@@ -172,6 +172,15 @@ def paired_difference(
     return {"difference": float(np.mean(d)), "ci95": None if ci is None else list(ci), "n": d.size}
 
 
+def paired_cells(base: float, other: float, change: dict[str, Any]) -> str:
+    """``"0.930 | 0.952 | +0.022 [+0.004, +0.042]"``: two rates and their paired change
+    (:func:`paired_difference`'s ``difference`` and ``ci95``), as three
+    markdown cells."""
+    ci = change.get("ci95")
+    span = "" if ci is None else f" [{ci[0]:+.3f}, {ci[1]:+.3f}]"
+    return f"{base:.3f} | {other:.3f} | {change['difference']:+.3f}{span}"
+
+
 def seed_interval(values: Sequence[float | None], *, confidence: float = CONFIDENCE) -> Interval:
     """t-interval of the mean of per-seed values: ``mean +- t_{k-1} * s / sqrt(k)``.
 
