@@ -14,7 +14,9 @@ from ._parity import onnx_runner as onnx_runner
 from ._parity import torch_runner as torch_runner
 from ._parity import verify_parity as verify_parity
 from ._pipeline import export_run as export_run
+from ._pipeline import resolve_checkpoint as resolve_checkpoint
 from ._pipeline import training_goal_range as training_goal_range
+from ._pipeline import training_metadata as training_metadata
 from ._pipeline import training_obstacle_range as training_obstacle_range
 from ._quantize import quantize_int8 as quantize_int8
 from ._samples import Sample as Sample

@@ -40,33 +40,31 @@ import numpy as np
 from cdplan.eval.stats import bootstrap_ci, paired_cells, paired_difference
 from cdplan.eval.testsets import TestSet, parse_obstacle_item
 from cdplan.sim.cases import check_obstacles
-from cdplan.train.checkpoint import load_decision_module, load_payload
+from cdplan.train.checkpoint import load_decision_module
 from cdplan.train.config import TrainConfig
 from cdplan.train.rollout import make_envs, run_group
+from exporters import resolve_checkpoint, training_metadata
 
 MODES = ("cv", "oracle")
 OUTCOMES = ("success", "collision", "timeout")
 
 
-def _run_config(run: Path, test: TestSet) -> TrainConfig:
-    """The run's training config, pointed at the test set's scenario and obstacle counts."""
-    for name in ("model.pt", "checkpoint.pt"):
-        if (run / name).is_file():
-            payload = load_payload(run / name)
-            break
-    else:
-        raise ValueError(f"run: no model.pt or checkpoint.pt in {str(run)!r}")
-    cfg = TrainConfig.from_dict(payload["train_config"])
+def load_run(run: str | Path, test: TestSet) -> tuple[Any, TrainConfig]:
+    """The trained decision module of ``run`` (``model.pt``, else ``checkpoint.pt``) and its
+    training config, pointed at the test set's scenario and obstacle counts."""
+    checkpoint = resolve_checkpoint(run)
+    module = load_decision_module(checkpoint)
+    cfg = TrainConfig.from_dict(training_metadata(checkpoint)["config"])
     low, high = check_obstacles(test.obstacles)
-    return dataclasses.replace(cfg, scenario=test.scenario, obstacles_low=low, obstacles_high=high)
+    cfg = dataclasses.replace(cfg, scenario=test.scenario, obstacles_low=low, obstacles_high=high)
+    return module, cfg
 
 
-def outcomes(run: str | Path, test: TestSet, *, oracle: bool, batch: int = 50) -> list[str]:
+def outcomes(
+    module: Any, cfg: TrainConfig, test: TestSet, *, oracle: bool, batch: int = 50
+) -> list[str]:
     """The outcome (``success`` / ``collision`` / ``timeout``) of every case of ``test``, in
-    case order, for the greedy planner of ``run`` (``batch`` episodes in lockstep)."""
-    run = Path(run)
-    module = load_decision_module(run)
-    cfg = _run_config(run, test)
+    case order, for the greedy ``module`` (``batch`` episodes in lockstep)."""
     cases = test.make_cases()
     envs = make_envs(cfg, batch)
     out: list[str] = []
@@ -92,15 +90,14 @@ def _rates(rows: list[str], seed: int) -> dict[str, Any]:
 def measure(run: str | Path, test: TestSet, *, batch: int = 50) -> dict[str, Any]:
     """Both modes of one run: ``{"run", "state", "seed", "cv": rates, "oracle": rates,
     "change": {"success_rate": paired, "collision_rate": paired}, "outcomes": {...}}``."""
-    module = load_decision_module(run)
-    rows = {mode: outcomes(run, test, oracle=mode == "oracle", batch=batch) for mode in MODES}
+    module, cfg = load_run(run, test)
+    rows = {m: outcomes(module, cfg, test, oracle=m == "oracle", batch=batch) for m in MODES}
     change = {
         f"{name}_rate": paired_difference(
             [r == name for r in rows["cv"]], [r == name for r in rows["oracle"]], seed=test.seed
         )
         for name in ("success", "collision")
     }
-    cfg = _run_config(Path(run), test)
     return {
         "run": str(run),
         "state": module.state,

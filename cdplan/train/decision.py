@@ -69,7 +69,6 @@ class DecisionModule(nn.Module):
         gamma: float = 0.9,
         reward: RewardConstants | dict | None = None,
         wall_rows: WallRows | dict | None = None,
-        predictor: nn.Module | None = None,
     ):
         super().__init__()
         if not dt > 0:
@@ -104,7 +103,6 @@ class DecisionModule(nn.Module):
         #: Learned one-step obstacle model of the look-ahead (:mod:`cdplan.train.predictor`),
         #: or None for constant velocity; see :meth:`set_predictor`.
         self.predictor: nn.Module | None = None
-        self.set_predictor(predictor)
         self.input_names = list(graph_input_names(self.spec))
         self.output_names = list(OUTPUT_NAMES)
         self.register_buffer(

@@ -235,7 +235,7 @@ def crowd_transitions(
 def prediction_errors(model: ObstaclePredictor, data: dict[str, np.ndarray]) -> dict[str, float]:
     """Mean squared error of the next velocity ((m/s)^2 per real obstacle row, both axes
     summed) of ``model``, of constant velocity and of linear extrapolation ``2 v_t - v_{t-1}``
-    (with the model's lag-1 matching skipped: rows are aligned in ``data``)."""
+    (which reads v_{t-1} from the aligned rows of ``data``; the model matches rows itself)."""
     t = {k: torch.from_numpy(v) for k, v in data.items()}
     m = t["mask"]
     with torch.no_grad():

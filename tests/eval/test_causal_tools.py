@@ -55,7 +55,8 @@ def test_causal_oracle_plays_both_modes_on_the_same_cases(v6_run, tmp_path):
     assert md.read_text().startswith("| run | success cv | success oracle | change |")
     # cv mode is the plain greedy planner: the same outcomes every time
     test = tool.TestSet(label="3", obstacles=3, cases=4)
-    assert tool.outcomes(v6_run, test, oracle=False, batch=4) == r["outcomes"]["cv"]
+    module, cfg = tool.load_run(v6_run, test)
+    assert tool.outcomes(module, cfg, test, oracle=False, batch=4) == r["outcomes"]["cv"]
 
 
 def test_obstacle_predictor_fits_and_writes(tmp_path):
