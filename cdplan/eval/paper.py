@@ -1,4 +1,4 @@
-"""The paper's numbers (CD-DRL-MP, section 6.2-6.4), transcribed from its Tables 1-5.
+"""The paper's numbers (CD-DRL-MP, sections 6.2-6.8), transcribed from its Tables 1-8.
 
 Each row maps a method (``"noncausal"``, ``"causal"``) to its metrics under this project's keys
 (``success_rate``, ``collision_rate``, ``timeout_rate``, ``nav_time`` in s, ``reward``). The
@@ -96,4 +96,55 @@ TABLE4: dict[tuple[float, float], dict[str, dict[str, float]]] = {
 TABLE5: dict[str, dict[str, dict[str, float]]] = {
     "seen": _pairs("0.902/0.932 0.098/0.068 0.000/0.000 8.311/7.985 0.302/0.329"),
     "unseen": _pairs("0.856/0.925 0.144/0.075 0.000/0.000 8.319/8.049 0.283/0.326"),
+}
+
+
+def _row(text: str) -> dict[str, float]:
+    """``"0.876 0.062 0.062 8.443 0.307"`` (one method's five metrics) -> a metrics dict."""
+    cells = text.split()
+    if len(cells) != len(_KEYS):
+        raise ValueError(f"paper row: expected {len(_KEYS)} cells, got {text!r}")
+    return {key: float(cell) for key, cell in zip(_KEYS, cells, strict=True)}
+
+
+#: Table 6: (backbone, state, training scenario) -> metrics. Each backbone trained for
+#: N_e = 2000 with its original configuration, tested on 500 cases (1-10 obstacles) of its own
+#: training scenario. ``state`` is ``"noncausal"`` (SARL, Crit-LSTM) or ``"causal"`` (CD-...).
+TABLE6: dict[tuple[str, str, str], dict[str, float]] = {
+    key: _row(row)
+    for key, row in [
+        (("sarl", "noncausal", "circle-crossing"), "0.876 0.062 0.062 8.443 0.307"),
+        (("sarl", "causal", "circle-crossing"), "0.928 0.072 0.000 7.939 0.333"),
+        (("sarl", "noncausal", "square-crossing"), "0.970 0.024 0.006 7.884 0.363"),
+        (("sarl", "causal", "square-crossing"), "0.984 0.016 0.000 7.798 0.363"),
+        (("crit-lstm", "noncausal", "circle-crossing"), "0.940 0.060 0.000 7.934 0.341"),
+        (("crit-lstm", "causal", "circle-crossing"), "0.950 0.050 0.000 7.874 0.343"),
+        (("crit-lstm", "noncausal", "square-crossing"), "0.972 0.028 0.000 8.007 0.353"),
+        (("crit-lstm", "causal", "square-crossing"), "0.980 0.020 0.000 7.768 0.361"),
+    ]
+}
+
+#: Table 7: state variant -> metrics, averaged by the paper over its three causal models
+#: (CD-DRL-MP, CD-SARL, CD-Crit-LSTM). ``v4`` is the non-causal state.
+TABLE7: dict[str, dict[str, float]] = {
+    state: _row(row)
+    for state, row in [
+        ("causal", "0.946 0.054 0.000 7.919 0.344"),
+        ("v1", "0.935 0.065 0.000 8.089 0.330"),
+        ("v2", "0.899 0.097 0.003 8.058 0.314"),
+        ("v3", "0.929 0.071 0.000 7.988 0.338"),
+        ("v4", "0.902 0.077 0.021 8.155 0.319"),
+        ("v5", "0.931 0.069 0.000 7.928 0.335"),
+        ("v6", "0.907 0.061 0.033 8.035 0.333"),
+    ]
+}
+
+#: Table 8: method -> metrics over ten 500-case test sets (1-10 obstacles), all on LSTM-RL.
+TABLE8: dict[str, dict[str, float]] = {
+    method: _row(row)
+    for method, row in [
+        ("cd", "0.938 0.062 0.000 8.084 0.344"),
+        ("orea", "0.888 0.101 0.011 8.409 0.300"),
+        ("icarl", "0.882 0.118 0.000 8.312 0.290"),
+    ]
 }
