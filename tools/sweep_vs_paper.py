@@ -2,10 +2,12 @@
 (docs/reproduction.md, Tables 6-8).
 
     python tools/sweep_vs_paper.py SPEC.toml [SPEC.toml ...] --paper table6
-        [--base-state noncausal] [--markdown OUT] [--json OUT]
+        [--base-state noncausal] [--out DIR ...] [--markdown OUT] [--json OUT]
 
 Reads the finished cells' ``result.json`` of each spec (run from the folder the specs' relative
-``out`` paths start in; unfinished cells are listed as missing seeds). Two markdown tables:
+``out`` paths start in; unfinished cells are listed as missing seeds). ``--out`` reads a spec's
+cells from another sweep folder instead, one per spec: e.g. ``results/sweeps/table6``, where
+the finished cells' ``runs/<cell id>/result.json`` are committed. Two markdown tables:
 
 * one row per (scenario, backbone, state, preset): mean success over the finished seeds with
   the 95 % t-interval over seeds (:func:`cdplan.eval.stats.seed_interval`), the per-seed
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from cdplan._text import value_text
@@ -75,12 +78,20 @@ def method_name(backbone: str, state: str, preset: str) -> str:
     return name if preset == "fast" else f"{name} ({preset})"
 
 
-def gather(spec_paths: Sequence[str]) -> dict[Key, dict[int, dict[str, Any]]]:
-    """(scenario, backbone, state, preset) -> seed -> the cell's metrics, over all specs; a
-    cell given by two specs must agree (it is one run folder or two equal ones)."""
+def gather(
+    spec_paths: Sequence[str], outs: Sequence[str] | None = None
+) -> dict[Key, dict[int, dict[str, Any]]]:
+    """(scenario, backbone, state, preset) -> seed -> the cell's metrics, over all specs (a
+    cell in two specs: the later one's); ``outs``: each spec's sweep folder instead of its own."""
+    if outs and len(outs) != len(spec_paths):
+        raise ValueError(
+            f"--out: expected one folder per spec ({len(spec_paths)}), got {len(outs)}"
+        )
     out: dict[Key, dict[int, dict[str, Any]]] = {}
-    for path in spec_paths:
+    for i, path in enumerate(spec_paths):
         spec = load_spec(path)
+        if outs:
+            spec = spec.replace(out=Path(outs[i]))
         results = check_done(spec)
         for cell in spec.cells:
             key = (cell.scenario, cell.backbone, cell.state, cell.preset)
@@ -221,10 +232,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="noncausal",
         help="state the differences are taken against (Table 7's non-causal cells are 'v4')",
     )
+    parser.add_argument(
+        "--out",
+        action="append",
+        help="read a spec's cells from this sweep folder (once per spec, in order)",
+    )
     parser.add_argument("--markdown", help="also write the tables to this file")
     parser.add_argument("--json", help="also write the summary to this JSON file")
     args = parser.parse_args(argv)
-    summary = summarize(gather(args.specs), paper_table=args.paper, base_state=args.base_state)
+    summary = summarize(
+        gather(args.specs, args.out), paper_table=args.paper, base_state=args.base_state
+    )
     md = markdown(summary)
     print(md)
     from cdplan.files import atomic_write, atomic_write_json

@@ -105,3 +105,22 @@ def test_paper_rows_are_whole():
         for row in table.values():
             total = row["success_rate"] + row["collision_rate"] + row["timeout_rate"]
             assert total == pytest.approx(1.0, abs=0.0015)
+
+
+def test_out_reads_committed_results_from_another_folder(spec_file, spec_data, tmp_path):
+    import shutil
+
+    tool = _tool()
+    copy = tmp_path / "committed"
+    shutil.copytree(Path(spec_data["sweep"]["out"]) / "runs", copy / "runs")
+    shutil.rmtree(spec_data["sweep"]["out"])
+    assert all(
+        not r["seeds"]
+        for r in tool.summarize(
+            tool.gather([str(spec_file)]), paper_table="none", base_state="noncausal"
+        )["rows"]
+    )
+    cells = tool.gather([str(spec_file)], [str(copy)])
+    assert sorted(cells[("circle-crossing", "sarl", "noncausal", "fast")]) == [0, 1]
+    with pytest.raises(ValueError, match=r"--out: expected one folder per spec \(1\), got 2"):
+        tool.gather([str(spec_file)], [str(copy), str(copy)])
