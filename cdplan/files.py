@@ -106,6 +106,21 @@ def atomic_write_json(
     return atomic_write(path, text + "\n")
 
 
+def write_report(
+    *,
+    markdown: str | os.PathLike[str] | None,
+    text: str,
+    json_path: str | os.PathLike[str] | None,
+    doc: Any,
+) -> None:
+    """A report's two optional files, each atomically: ``text`` plus a newline to ``markdown``
+    and ``doc`` as sorted-key JSON to ``json_path`` (``None`` skips a file)."""
+    if markdown:
+        atomic_write(markdown, text + "\n")
+    if json_path:
+        atomic_write_json(json_path, doc, sort_keys=True)
+
+
 def sha256_file(path: str | os.PathLike[str]) -> str:
     """Hex sha256 of a file's bytes (model identity, checkpoint provenance, episode cache keys)."""
     h = hashlib.sha256()

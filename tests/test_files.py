@@ -133,3 +133,13 @@ def test_one_atomic_writer_in_the_repo():
             if re.search(r"os\.replace\(|os\.rename\(|mkstemp\(|def sha256_file", text):
                 hits.append(str(path.relative_to(ROOT)))
     assert hits == ["cdplan/files.py"]
+
+
+def test_write_report_writes_only_the_files_asked_for(tmp_path):
+    from cdplan.files import write_report
+
+    md, js = tmp_path / "r.md", tmp_path / "r.json"
+    write_report(markdown=md, text="| a |", json_path=None, doc={"b": 1, "a": 2})
+    assert md.read_text() == "| a |\n" and not js.exists()
+    write_report(markdown=None, text="", json_path=js, doc={"b": 1, "a": 2})
+    assert js.read_text() == '{\n  "a": 2,\n  "b": 1\n}\n'

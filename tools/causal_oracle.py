@@ -185,13 +185,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     md = table(results, args.seed)
     print(md)
-    from cdplan.files import atomic_write, atomic_write_json
+    from cdplan.files import write_report
 
-    if args.json:
-        doc = {"test_set": test.to_dict(), "results": results, "by_state": by_state(results)}
-        atomic_write_json(args.json, doc, sort_keys=True)
-    if args.markdown:
-        atomic_write(args.markdown, md + "\n")
+    doc = {"test_set": test.to_dict(), "results": results, "by_state": by_state(results)}
+    write_report(markdown=args.markdown, text=md, json_path=args.json, doc=doc)
     return 0
 
 

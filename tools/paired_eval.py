@@ -114,12 +114,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     results = [compare(f, args.base, args.other) for f in args.files]
     md = table(results, args.base, args.other)
     print(md)
-    from cdplan.files import atomic_write, atomic_write_json
+    from cdplan.files import write_report
 
-    if args.markdown:
-        atomic_write(args.markdown, md + "\n")
-    if args.json:
-        atomic_write_json(args.json, {"results": results}, sort_keys=True)
+    write_report(markdown=args.markdown, text=md, json_path=args.json, doc={"results": results})
     return 0
 
 

@@ -175,6 +175,16 @@ def _paper_cell(row: dict[str, float] | None) -> str:
     return " / ".join(value_text(row[m], ".3f") for m in METRICS)
 
 
+def _difference_row(d: dict[str, Any]) -> str:
+    ci = "" if d["ci95"] is None else f" [{d['ci95'][0]:+.3f}, {d['ci95'][1]:+.3f}]"
+    seeds = ",".join(str(s) for s in d["seeds"])
+    per_seed = " / ".join(_signed(v) for v in d["per_seed"])
+    return (
+        f"| {d['scenario']} | {d['method']} - {d['base']} | {seeds} | {per_seed} "
+        f"| {_signed(d['mean'])}{ci} |"
+    )
+
+
 def markdown(summary: dict[str, Any]) -> str:
     """The two tables of ``summary`` (:func:`summarize`)."""
     with_paper = summary["paper"] != "none"
@@ -211,13 +221,7 @@ def markdown(summary: dict[str, Any]) -> str:
             "| mean [95% t-CI over seeds] |",
             "|---|---|---|---|---|",
         ]
-        for d in summary["differences"]:
-            ci = "" if d["ci95"] is None else f" [{d['ci95'][0]:+.3f}, {d['ci95'][1]:+.3f}]"
-            lines.append(
-                f"| {d['scenario']} | {d['method']} - {d['base']} "
-                f"| {','.join(str(s) for s in d['seeds'])} "
-                f"| {' / '.join(_signed(v) for v in d['per_seed'])} | {_signed(d['mean'])}{ci} |"
-            )
+        lines += [_difference_row(d) for d in summary["differences"]]
     return "\n".join(lines)
 
 
@@ -245,12 +249,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     md = markdown(summary)
     print(md)
-    from cdplan.files import atomic_write, atomic_write_json
+    from cdplan.files import write_report
 
-    if args.markdown:
-        atomic_write(args.markdown, md + "\n")
-    if args.json:
-        atomic_write_json(args.json, summary, sort_keys=True)
+    write_report(markdown=args.markdown, text=md, json_path=args.json, doc=summary)
     return 0
 
 

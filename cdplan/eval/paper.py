@@ -111,40 +111,31 @@ def _row(text: str) -> dict[str, float]:
 #: N_e = 2000 with its original configuration, tested on 500 cases (1-10 obstacles) of its own
 #: training scenario. ``state`` is ``"noncausal"`` (SARL, Crit-LSTM) or ``"causal"`` (CD-...).
 TABLE6: dict[tuple[str, str, str], dict[str, float]] = {
-    key: _row(row)
-    for key, row in [
-        (("sarl", "noncausal", "circle-crossing"), "0.876 0.062 0.062 8.443 0.307"),
-        (("sarl", "causal", "circle-crossing"), "0.928 0.072 0.000 7.939 0.333"),
-        (("sarl", "noncausal", "square-crossing"), "0.970 0.024 0.006 7.884 0.363"),
-        (("sarl", "causal", "square-crossing"), "0.984 0.016 0.000 7.798 0.363"),
-        (("crit-lstm", "noncausal", "circle-crossing"), "0.940 0.060 0.000 7.934 0.341"),
-        (("crit-lstm", "causal", "circle-crossing"), "0.950 0.050 0.000 7.874 0.343"),
-        (("crit-lstm", "noncausal", "square-crossing"), "0.972 0.028 0.000 8.007 0.353"),
-        (("crit-lstm", "causal", "square-crossing"), "0.980 0.020 0.000 7.768 0.361"),
-    ]
+    ("sarl", "noncausal", "circle-crossing"): _row("0.876 0.062 0.062 8.443 0.307"),
+    ("sarl", "causal", "circle-crossing"): _row("0.928 0.072 0.000 7.939 0.333"),
+    ("sarl", "noncausal", "square-crossing"): _row("0.970 0.024 0.006 7.884 0.363"),
+    ("sarl", "causal", "square-crossing"): _row("0.984 0.016 0.000 7.798 0.363"),
+    ("crit-lstm", "noncausal", "circle-crossing"): _row("0.940 0.060 0.000 7.934 0.341"),
+    ("crit-lstm", "causal", "circle-crossing"): _row("0.950 0.050 0.000 7.874 0.343"),
+    ("crit-lstm", "noncausal", "square-crossing"): _row("0.972 0.028 0.000 8.007 0.353"),
+    ("crit-lstm", "causal", "square-crossing"): _row("0.980 0.020 0.000 7.768 0.361"),
 }
 
 #: Table 7: state variant -> metrics, averaged by the paper over its three causal models
 #: (CD-DRL-MP, CD-SARL, CD-Crit-LSTM). ``v4`` is the non-causal state.
 TABLE7: dict[str, dict[str, float]] = {
-    state: _row(row)
-    for state, row in [
-        ("causal", "0.946 0.054 0.000 7.919 0.344"),
-        ("v1", "0.935 0.065 0.000 8.089 0.330"),
-        ("v2", "0.899 0.097 0.003 8.058 0.314"),
-        ("v3", "0.929 0.071 0.000 7.988 0.338"),
-        ("v4", "0.902 0.077 0.021 8.155 0.319"),
-        ("v5", "0.931 0.069 0.000 7.928 0.335"),
-        ("v6", "0.907 0.061 0.033 8.035 0.333"),
-    ]
+    "causal": _row("0.946 0.054 0.000 7.919 0.344"),
+    "v1": _row("0.935 0.065 0.000 8.089 0.330"),
+    "v2": _row("0.899 0.097 0.003 8.058 0.314"),
+    "v3": _row("0.929 0.071 0.000 7.988 0.338"),
+    "v4": _row("0.902 0.077 0.021 8.155 0.319"),
+    "v5": _row("0.931 0.069 0.000 7.928 0.335"),
+    "v6": _row("0.907 0.061 0.033 8.035 0.333"),
 }
 
 #: Table 8: method -> metrics over ten 500-case test sets (1-10 obstacles), all on LSTM-RL.
 TABLE8: dict[str, dict[str, float]] = {
-    method: _row(row)
-    for method, row in [
-        ("cd", "0.938 0.062 0.000 8.084 0.344"),
-        ("orea", "0.888 0.101 0.011 8.409 0.300"),
-        ("icarl", "0.882 0.118 0.000 8.312 0.290"),
-    ]
+    "cd": _row("0.938 0.062 0.000 8.084 0.344"),
+    "orea": _row("0.888 0.101 0.011 8.409 0.300"),
+    "icarl": _row("0.882 0.118 0.000 8.312 0.290"),
 }
