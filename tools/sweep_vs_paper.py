@@ -15,7 +15,10 @@ the finished cells' ``runs/<cell id>/result.json`` are committed. Two markdown t
   (:mod:`cdplan.eval.paper`) where it has one;
 * for every row whose state is not ``--base-state``, its difference to the row with the base
   state and otherwise equal axes, paired by training seed (seeds both have), with the
-  t-interval over those seeds.
+  t-interval over those seeds; and, where the cells' ``result.json`` hold per-case
+  ``outcomes``, the difference paired per test case over all (seed, case) pairs with a 95 %
+  bootstrap interval over cases (:func:`cdplan.eval.stats.paired_difference`): the
+  case-to-case noise removed, the seed-to-seed spread not included.
 
 ``--paper``: ``table6`` matches (backbone, state, scenario); ``table7`` matches LSTM-RL rows
 by state; ``table8`` matches ``fast`` causal LSTM-RL (CD) and the non-causal ``orea`` and
@@ -31,7 +34,7 @@ from typing import Any
 
 from cdplan._text import value_text
 from cdplan.eval import paper
-from cdplan.eval.stats import seed_interval
+from cdplan.eval.stats import paired_difference, seed_interval
 from cdplan.sweep import load_spec
 from cdplan.sweep.runner import check_done
 
@@ -101,6 +104,7 @@ def gather(
                 continue
             seeds[cell.seed] = {m: res["metrics"].get(m) for m in METRICS}
             seeds[cell.seed]["cases"] = res["metrics"]["cases"]
+            seeds[cell.seed]["outcomes"] = res.get("outcomes")
     return out
 
 
@@ -112,6 +116,22 @@ def _mean(values: Sequence[Any]) -> float | None:
 def _interval(values: Sequence[float | None]) -> list[float] | None:
     ci = seed_interval(values)
     return None if ci is None else [ci[0], ci[1]]
+
+
+def _case_pairs(
+    base: Sequence[dict[str, str] | None], other: Sequence[dict[str, str] | None]
+) -> tuple[list[bool], list[bool]] | None:
+    """Per-case success of two cells' runs over the seeds both have, aligned case by case
+    (``result.json``'s ``outcomes``); None where a cell has no outcomes or the sets differ."""
+    a: list[bool] = []
+    b: list[bool] = []
+    for x, y in zip(base, other, strict=True):
+        if not x or not y or {k: len(v) for k, v in x.items()} != {k: len(v) for k, v in y.items()}:
+            return None
+        for label in sorted(x):
+            a += [c == "s" for c in x[label]]
+            b += [c == "s" for c in y[label]]
+    return (a, b) if a else None
 
 
 def summarize(
@@ -151,6 +171,9 @@ def summarize(
         if not common:
             continue
         per_seed = [seeds[s]["success_rate"] - base[s]["success_rate"] for s in common]
+        pairs = _case_pairs(
+            [base[s].get("outcomes") for s in common], [seeds[s].get("outcomes") for s in common]
+        )
         diffs.append(
             {
                 "scenario": scenario,
@@ -160,6 +183,7 @@ def summarize(
                 "per_seed": per_seed,
                 "mean": _mean(per_seed),
                 "ci95": _interval(per_seed),
+                "cases": None if pairs is None else paired_difference(*pairs),
             }
         )
     return {"paper": paper_table, "base_state": base_state, "rows": rows, "differences": diffs}
@@ -179,9 +203,17 @@ def _difference_row(d: dict[str, Any]) -> str:
     ci = "" if d["ci95"] is None else f" [{d['ci95'][0]:+.3f}, {d['ci95'][1]:+.3f}]"
     seeds = ",".join(str(s) for s in d["seeds"])
     per_seed = " / ".join(_signed(v) for v in d["per_seed"])
+    cases = d["cases"]
+    if cases is None:
+        by_case = "-"
+    else:
+        lo, hi = cases["ci95"] or (None, None)
+        by_case = (
+            f"{_signed(cases['difference'])} [{_signed(lo)}, {_signed(hi)}] (n = {cases['n']})"
+        )
     return (
         f"| {d['scenario']} | {d['method']} - {d['base']} | {seeds} | {per_seed} "
-        f"| {_signed(d['mean'])}{ci} |"
+        f"| {_signed(d['mean'])}{ci} | {by_case} |"
     )
 
 
@@ -217,9 +249,9 @@ def markdown(summary: dict[str, Any]) -> str:
     if summary["differences"]:
         lines += [
             "",
-            "| scenario | difference in success (paired by training seed) | seeds | per seed "
-            "| mean [95% t-CI over seeds] |",
-            "|---|---|---|---|---|",
+            "| scenario | difference in success | seeds | per seed (paired by training seed) "
+            "| mean [95% t-CI over seeds] | paired per case [95% bootstrap] |",
+            "|---|---|---|---|---|---|",
         ]
         lines += [_difference_row(d) for d in summary["differences"]]
     return "\n".join(lines)

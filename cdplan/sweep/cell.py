@@ -30,6 +30,8 @@ MODEL_ONNX_NAME = "model.onnx"
 #: Format of result.json; bump when keys change incompatibly.
 RESULT_FORMAT = 1
 STATUSES = ("done", "failed", "partial", "todo")
+#: One letter per episode in result.json's ``outcomes`` strings.
+OUTCOME_LETTERS = {"success": "s", "collision": "c", "timeout": "t"}
 #: Keys of the training run's final validation copied into result.json.
 _VALIDATION_KEYS = ("cases", "success_rate", "collision_rate", "timeout_rate", "nav_time", "reward")
 
@@ -117,6 +119,20 @@ def _evaluate(task: CellTask) -> dict[str, Any]:
     return result["models"][label]
 
 
+def outcome_strings(episodes: list[dict[str, Any]]) -> dict[str, str]:
+    """Test set label -> one letter per case in case order (``s`` success, ``c`` collision,
+    ``t`` timeout): the cell's per-case outcomes, for comparisons paired on the same cases."""
+    by_set: dict[str, list[dict[str, Any]]] = {}
+    for e in episodes:
+        by_set.setdefault(str(e["set"]), []).append(e)
+    return {
+        label: "".join(
+            OUTCOME_LETTERS[e["outcome"]] for e in sorted(eps, key=lambda e: e["case_index"])
+        )
+        for label, eps in by_set.items()
+    }
+
+
 def run_cell(task: CellTask) -> dict[str, Any]:
     """Train (resuming a checkpoint; skipped when the run finished), export, evaluate; writes
     and returns ``result.json``'s content. Wall times are in ``timing`` (seconds), which the
@@ -142,6 +158,7 @@ def run_cell(task: CellTask) -> dict[str, Any]:
         "metrics": {"cases": ev["cases"], **{k: ev[k] for k in TABLE_METRICS}},
         "ci95": ev["ci95"],
         "by_obstacles": ev["by_obstacles"],
+        "outcomes": outcome_strings(ev["episodes"]),
         "validation": {k: val.get(k) for k in _VALIDATION_KEYS},
         "export": {
             "model": MODEL_ONNX_NAME,

@@ -4,6 +4,7 @@ table (and the same trained weights) as an unbroken one."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -59,6 +60,10 @@ def test_local_sweep_end_to_end(reference):
         run = reference / "runs" / cell
         for name in ("result.json", "model.onnx", "model.pt", "summary.json", "log.csv"):
             assert (run / name).is_file(), (cell, name)
+        res = json.loads((run / "result.json").read_text())
+        (letters,) = res["outcomes"].values()  # one test set: 6 cases, one letter each
+        assert len(letters) == 6 and set(letters) <= set("sct")
+        assert letters.count("s") / 6 == pytest.approx(res["metrics"]["success_rate"])
     before = {t: (reference / t).read_bytes() for t in TABLES}
     spec = reference.parent / "tiny.toml"
     dry = _sweep(str(spec), "--dry-run")

@@ -238,3 +238,14 @@ def test_ray_backend_without_ray_is_one_error(spec_data, monkeypatch):
         match=re.escape("--backend ray: Ray is not installed (pip install 'cdplan[sweep]')"),
     ):
         run_sweep(parse_spec(spec_data).replace(backend="ray"), cell_fn=fake_cell)
+
+
+def test_outcome_strings_are_in_case_order_per_set():
+    from cdplan.sweep.cell import outcome_strings
+
+    episodes = [
+        {"set": "1-10", "case_index": 1, "outcome": "collision"},
+        {"set": "1-10", "case_index": 0, "outcome": "success"},
+        {"set": "5", "case_index": 0, "outcome": "timeout"},
+    ]
+    assert outcome_strings(episodes) == {"1-10": "sc", "5": "t"}

@@ -47,6 +47,8 @@ def spec_file(spec_data, tmp_path):
         metrics = {"cases": 7, "success_rate": s, "collision_rate": 1 - s, "timeout_rate": 0.0}
         metrics |= {"nav_time": 11.0, "reward": 0.3}
         res = {"config": cell.config.to_dict(), "eval": spec.eval.to_dict(), "metrics": metrics}
+        if cell.seed == 0:  # per-case outcomes: causal wins case 0, loses none
+            res["outcomes"] = {"1-3": "sscsccc" if cell.state == "causal" else "cscsccc"}
         write_result(cell.run_dir, res)
     path = tmp_path / "spec.toml"
     path.write_text(_toml(spec_data))
@@ -72,11 +74,13 @@ def test_rows_paper_column_and_paired_differences(spec_file, tmp_path):
     (d,) = doc["differences"]  # only sarl has both states, at seed 0 only
     assert d["method"] == "CD-SARL" and d["base"] == "SARL" and d["seeds"] == [0]
     assert d["per_seed"] == [pytest.approx(0.05)] and d["ci95"] is None
+    assert d["cases"]["n"] == 7 and d["cases"]["difference"] == pytest.approx(1 / 7)
     text = md.read_text()
     assert "| circle-crossing | SARL | 0,1 | 0.850 [" in text
     assert "| circle-crossing | CD-SARL | 0 | 0.950 (one seed) | 0.950 |" in text
     assert "| square-crossing | CD-LSTM-RL | - | not run yet |" in text
-    assert "| circle-crossing | CD-SARL - SARL | 0 | +0.050 | +0.050 |" in text
+    assert "| circle-crossing | CD-SARL - SARL | 0 | +0.050 | +0.050 | +0.143 [" in text
+    assert text.rstrip().endswith("(n = 7) |")
 
 
 @pytest.mark.parametrize(
@@ -124,3 +128,14 @@ def test_out_reads_committed_results_from_another_folder(spec_file, spec_data, t
     assert sorted(cells[("circle-crossing", "sarl", "noncausal", "fast")]) == [0, 1]
     with pytest.raises(ValueError, match=r"--out: expected one folder per spec \(1\), got 2"):
         tool.gather([str(spec_file)], [str(copy), str(copy)])
+
+
+def test_case_pairs_need_outcomes_on_the_same_sets():
+    pairs = _tool()._case_pairs
+    assert pairs([{"a": "sc"}, {"a": "t"}], [{"a": "cs"}, {"a": "s"}]) == (
+        [True, False, False],
+        [False, True, True],
+    )
+    assert pairs([None], [{"a": "s"}]) is None
+    assert pairs([{"a": "ss"}], [{"a": "s"}]) is None
+    assert pairs([{"a": "s"}], [{"b": "s"}]) is None
