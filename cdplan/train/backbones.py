@@ -41,7 +41,6 @@ PAD_GATE_WEIGHT = -1.0e4
 
 # Sort keys (sequences are ordered by *decreasing* key; the LSTM sees the last row last).
 _PAD_KEY = 1.0e9
-_NO_COLLISION_KEY = 1.0e6
 _MAX_TTC = 1.0e5
 
 
@@ -66,10 +65,19 @@ def criticality_key(rows: torch.Tensor) -> torch.Tensor:
     """Crit-LSTM's key [R, N] from the constant-velocity time to collision (TTC).
 
     Relative position p (obstacle - robot) and velocity w (obstacle - robot), contact distance
-    R = radius_sum: TTC is the smallest t >= 0 with |p + w t| = R (0 when already overlapping).
-    Obstacles that never reach contact get key 1e6 + distance, colliding ones key TTC (capped at
-    1e5). In decreasing-key order the sequence is: non-colliding obstacles from farthest to
-    closest, then colliding ones from latest to most imminent: the most critical comes last.
+    R = radius_sum: TTC is the smallest t >= 0 with |p + w t| = R. Keys, by class:
+
+    * never reaching contact: the centre distance d (> 0);
+    * reaching contact after TTC > 0: ``-1 / (1 + TTC)``, in [-1, 0);
+    * already overlapping: ``|p|^2 - R^2 - 1`` (< -1; deeper overlap, smaller key).
+
+    In decreasing-key order the sequence is: non-colliding obstacles from farthest to closest,
+    then colliding ones from latest to most imminent, then overlapping ones from shallowest to
+    deepest: the most critical comes last. No class is shifted by a large constant, so keys
+    keep float32's full relative precision: an earlier key (``1e6 + d``) rounded distances to
+    0.0625 m, and the ties it made were broken differently by torch's argsort and ONNX TopK
+    (the exported graph then disagreed with torch; docs/design-decisions.md, "Crit-LSTM key").
+    The order is the same as that key's wherever it had no ties.
     """
     px, py = rows[..., 6], rows[..., 7]
     wx = rows[..., 8] - rows[..., 4]
@@ -84,9 +92,8 @@ def criticality_key(rows: torch.Tensor) -> torch.Tensor:
     ttc = (-b - torch.sqrt(torch.clamp(disc, min=0.0))) / (2.0 * safe_a)
     ttc = torch.clamp(ttc, min=0.0, max=_MAX_TTC)
     overlapping = c <= 0
-    ttc = torch.where(overlapping, torch.zeros_like(ttc), ttc)
-    colliding = overlapping | approaching
-    return torch.where(colliding, ttc, _NO_COLLISION_KEY + rows[..., 11])
+    key = torch.where(approaching, -1.0 / (1.0 + ttc), rows[..., 11])
+    return torch.where(overlapping, c - 1.0, key)
 
 
 class LSTMEncoder(nn.Module):

@@ -99,7 +99,34 @@ def test_criticality_key_orders_by_time_to_collision():
         ]
     )
     key = criticality_key(rows)[0]
-    assert key[0].item() == pytest.approx(2.4, abs=1e-5)
-    assert key[1].item() == pytest.approx(1.4, abs=1e-5)
+    assert key[0].item() == pytest.approx(-1.0 / 3.4, abs=1e-6)  # -1 / (1 + TTC)
+    assert key[1].item() == pytest.approx(-1.0 / 2.4, abs=1e-6)
+    assert key[2].item() == pytest.approx(5.0) and key[3].item() == pytest.approx(2.0)
     order = torch.argsort(key, descending=True).tolist()
     assert order == [2, 3, 0, 1]  # far safe, near safe, late collision, imminent last
+
+
+def test_criticality_key_keeps_close_distances_and_overlaps_apart():
+    """Keys of obstacles 1e-4 m apart differ (an offset key 1e6 + d rounded them to one value,
+    and torch and ONNX broke the tie differently); overlapping obstacles sort last, deepest
+    last of all."""
+
+    def row(px, py, vx, vy):
+        da = math.hypot(px, py)
+        return [4.0, 1.0, 0.0, 0.3, 0.0, 0.0, px, py, vx, vy, 0.3, da, 0.6]
+
+    rows = torch.tensor(
+        [
+            [
+                row(0.0, 1.1731, 1.0, 0.0),  # never collides, distance 1.1731
+                row(0.0, 1.1732, 1.0, 0.0),  # never collides, distance 1.1732
+                row(0.5, 0.0, 0.0, 0.0),  # overlapping (0.5 < 0.6), shallow
+                row(0.2, 0.0, 0.0, 0.0),  # overlapping, deep
+                row(2.0, 0.0, -1.0, 0.0),  # contact in 1.4 s
+            ]
+        ]
+    )
+    key = criticality_key(rows)[0]
+    assert len(set(key.tolist())) == 5
+    assert torch.argsort(key, descending=True).tolist() == [1, 0, 4, 2, 3]
+    assert key[3].item() == pytest.approx(0.2**2 - 0.6**2 - 1.0, abs=1e-6)
