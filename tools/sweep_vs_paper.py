@@ -32,7 +32,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from cdplan._text import value_text
 from cdplan.eval import paper
 from cdplan.eval.stats import paired_difference, seed_interval
 from cdplan.sweep import load_spec
@@ -106,6 +105,11 @@ def gather(
             seeds[cell.seed]["cases"] = res["metrics"]["cases"]
             seeds[cell.seed]["outcomes"] = res.get("outcomes")
     return out
+
+
+def value_text(x: Any, spec: str = ".3f") -> str:
+    """``x`` formatted with ``spec``; ``"-"`` for ``None`` (no value)."""
+    return "-" if x is None else format(x, spec)
 
 
 def _mean(values: Sequence[Any]) -> float | None:
