@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import csv
+import functools
 import io
 import math
 import time
@@ -107,6 +108,7 @@ class _Run:
     """State of one training run (everything a checkpoint holds)."""
 
     def __init__(self, cfg: TrainConfig, out_dir: Path, progress: bool) -> None:
+        check_autocast_supported(cfg)
         self.cfg = cfg
         self.out = out_dir
         self.progress = progress
@@ -495,6 +497,30 @@ def reward_constants(cfg: TrainConfig) -> RewardConstants:
     if cfg.progress_kappa == 0:
         return DEFAULT_REWARD
     return RewardConstants(progress_kappa=cfg.progress_kappa)
+
+
+@functools.cache
+def bf16_lstm_supported() -> bool:
+    """Whether this CPU runs an LSTM under bf16 autocast: oneDNN has no bf16 LSTM primitive
+    for CPUs without native bf16 (AVX512-BF16 or AMX), e.g. AVX2-only ones, and raises a
+    ``RuntimeError`` about a "primitive descriptor" there. Probed once with a tiny LSTM."""
+    lstm = torch.nn.LSTM(2, 2, batch_first=True)
+    try:
+        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+            lstm(torch.zeros(1, 1, 2))
+    except RuntimeError:
+        return False
+    return True
+
+
+def check_autocast_supported(cfg: TrainConfig) -> None:
+    """``ValueError`` when ``cfg.autocast_bf16`` asks for a bf16 LSTM this CPU cannot run."""
+    if cfg.autocast_bf16 and cfg.backbone != "sarl" and not bf16_lstm_supported():
+        raise ValueError(
+            f"autocast_bf16: this CPU cannot run the {cfg.backbone} LSTM in bf16 (oneDNN needs "
+            f"native bf16, AVX512-BF16 or AMX; torch reports CPU capability "
+            f"{torch.backends.cpu.get_cpu_capability()}); train without --autocast-bf16"
+        )
 
 
 def sgd_autocast(enabled: bool):

@@ -44,11 +44,21 @@ NEW_DEFAULTS = {
 OLD_PRESETS = json.loads(
     (Path(__file__).parent / "data" / "presets_before_experiment_options.json").read_text()
 )
-#: sha256 of the smoke run's final weights and of its log (wall times left out), recorded on
-#: this repository's reference machine before the options were added (torch 2.13.0+cpu).
+#: sha256 of the smoke run's final weights and of its log (wall times left out), per torch CPU
+#: capability (its float kernels differ, so do the bits): AVX512 recorded on the reference
+#: machine before the options were added, AVX2 recorded in session 9 from the same code (whose
+#: AVX512 hashes still matched). torch 2.13.0+cpu.
 SMOKE_TORCH = "2.13.0+cpu"
-SMOKE_WEIGHTS = "c8fd2b3c4db87424b2c38e8b366a2018fc3b5900036165688a150a3f86b509b9"
-SMOKE_LOG = "84579200c9804c8c48c4906c0b9e55c4173d6df732f551c3456b3ae6aac66a10"
+SMOKE_HASHES = {
+    "AVX512": (
+        "c8fd2b3c4db87424b2c38e8b366a2018fc3b5900036165688a150a3f86b509b9",
+        "84579200c9804c8c48c4906c0b9e55c4173d6df732f551c3456b3ae6aac66a10",
+    ),
+    "AVX2": (
+        "32a8e63063fdbc85c18f2ccc4a70646c196d2761b9628ddb23758a66bade762c",
+        "2cb8cf17709b4ede070e28eb012547a82b29a4e315f32cc2cf588f475f7ae210",
+    ),
+}
 
 
 @pytest.mark.parametrize("name", sorted(OLD_PRESETS))
@@ -84,9 +94,11 @@ def _log_hash(run) -> str:
 def test_the_smoke_run_is_bit_for_bit_as_before(tmp_path):
     if torch.__version__ != SMOKE_TORCH:
         pytest.skip(f"the hashes were recorded with torch {SMOKE_TORCH}")
+    capability = torch.backends.cpu.get_cpu_capability()
+    if capability not in SMOKE_HASHES:
+        pytest.skip(f"no hashes recorded for CPU capability {capability}")
     train(preset("smoke"), tmp_path)
-    assert _weights_hash(tmp_path) == SMOKE_WEIGHTS
-    assert _log_hash(tmp_path) == SMOKE_LOG
+    assert (_weights_hash(tmp_path), _log_hash(tmp_path)) == SMOKE_HASHES[capability]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["module"]["reward"] == DEFAULT_REWARD.to_dict()  # no progress_kappa key
 
@@ -258,9 +270,28 @@ def test_an_extended_annealed_run_keeps_its_anneal_then_holds_the_final_rate(tmp
     assert _weights_hash(tmp_path / "ext") == _weights_hash(tmp_path / "unbroken")
 
 
+def _needs_bf16_lstm():
+    from cdplan.train.trainer import bf16_lstm_supported
+
+    if not bf16_lstm_supported():
+        pytest.skip("this CPU runs no LSTM in bf16 (no AVX512-BF16 / AMX)")
+
+
+def test_bf16_autocast_on_a_cpu_without_bf16_is_a_clear_error(tmp_path, monkeypatch):
+    import cdplan.train.trainer as trainer
+
+    monkeypatch.setattr(trainer, "bf16_lstm_supported", lambda: False)
+    with pytest.raises(ValueError, match=r"autocast_bf16: this CPU cannot run the lstm-rl LSTM"):
+        train(preset("smoke", autocast_bf16=True), tmp_path / "run")
+    assert not (tmp_path / "run" / "log.csv").exists()
+    train(preset("smoke", autocast_bf16=True, backbone="sarl", rl_episodes=2), tmp_path / "sarl")
+
+
 def test_bf16_autocast_runs_the_forward_in_bf16_close_to_fp32(tmp_path):
     from cdplan.train.replay import prepare_raw, prepared_value_input
     from cdplan.train.trainer import sgd_autocast
+
+    _needs_bf16_lstm()
 
     run = _Run(preset("smoke"), tmp_path, progress=False)
     g = torch.Generator().manual_seed(0)
@@ -345,6 +376,8 @@ def test_bad_option_values(change, message):
     ],
 )
 def test_smoke_run_with_each_option(tmp_path, capsys, options):
+    if "--autocast-bf16" in options:
+        _needs_bf16_lstm()
     out = tmp_path / "run"
     assert main(["train", "--preset", "smoke", *options, "--out", str(out), "--no-progress"]) == 0
     assert json.loads(capsys.readouterr().out)["validation"]["cases"] == 8
