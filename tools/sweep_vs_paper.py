@@ -33,11 +33,11 @@ from pathlib import Path
 from typing import Any
 
 from cdplan.eval import paper
-from cdplan.eval.stats import paired_difference, seed_interval
+from cdplan.eval.stats import METRICS, paired_difference, seed_interval
 from cdplan.sweep import load_spec
+from cdplan.sweep.cell import OUTCOME_LETTERS
 from cdplan.sweep.runner import check_done
 
-METRICS = ("success_rate", "collision_rate", "timeout_rate", "nav_time", "reward")
 _NAMES = {"lstm-rl": "LSTM-RL", "crit-lstm": "Crit-LSTM", "sarl": "SARL"}
 Key = tuple[str, str, str, str]  # scenario, backbone, state, preset
 
@@ -127,14 +127,15 @@ def _case_pairs(
 ) -> tuple[list[bool], list[bool]] | None:
     """Per-case success of two cells' runs over the seeds both have, aligned case by case
     (``result.json``'s ``outcomes``); None where a cell has no outcomes or the sets differ."""
+    success = OUTCOME_LETTERS["success"]
     a: list[bool] = []
     b: list[bool] = []
     for x, y in zip(base, other, strict=True):
         if not x or not y or {k: len(v) for k, v in x.items()} != {k: len(v) for k, v in y.items()}:
             return None
         for label in sorted(x):
-            a += [c == "s" for c in x[label]]
-            b += [c == "s" for c in y[label]]
+            a += [c == success for c in x[label]]
+            b += [c == success for c in y[label]]
     return (a, b) if a else None
 
 
@@ -143,8 +144,11 @@ def summarize(
 ) -> dict[str, Any]:
     """The rows and the seed-paired differences (see the module docstring), JSON-ready."""
     lookup = PAPER[paper_table]
+    # scenario-major, as the paper's tables; grid order within a scenario (a stable sort)
+    scenarios = list(dict.fromkeys(key[0] for key in cells))
+    ordered = sorted(cells.items(), key=lambda kv: scenarios.index(kv[0][0]))
     rows = []
-    for key, seeds in cells.items():
+    for key, seeds in ordered:
         scenario, backbone, state, preset = key
         done = sorted(seeds)
         rows.append(
@@ -162,11 +166,8 @@ def summarize(
                 "paper": lookup(key),
             }
         )
-    # scenario-major, as the paper's tables; grid order within a scenario (a stable sort)
-    scenarios = list(dict.fromkeys(key[0] for key in cells))
-    rows.sort(key=lambda r: scenarios.index(r["scenario"]))
     diffs = []
-    for key, seeds in sorted(cells.items(), key=lambda kv: scenarios.index(kv[0][0])):
+    for key, seeds in ordered:
         scenario, backbone, state, preset = key
         base = cells.get((scenario, backbone, base_state, preset))
         if state == base_state or base is None:
