@@ -98,6 +98,8 @@ def training_goal_range(training: dict[str, Any]) -> float:
 
 #: Training cases per family, and the percentile of the robot-obstacle distances in them, that
 #: give a run's obstacle range (:func:`training_obstacle_range`).
+#: ``export_run(predictor=...)`` value that exports constant velocity whatever the run trained with.
+CONSTANT_VELOCITY = "constant-velocity"
 OBSTACLE_RANGE_CASES = 16
 OBSTACLE_RANGE_PERCENTILE = 95.0
 
@@ -167,7 +169,9 @@ def export_run(
     ``predictor``: an ``.npz`` of :func:`cdplan.train.predictor.save_predictor`; the graph's
     look-ahead then moves the obstacles with that learned model instead of at constant
     velocity (states with an observation lag 1 only). Recorded in the spec's provenance
-    (``lookahead``: kind, the file's sha256 and the model's config).
+    (``lookahead``: kind, the file's sha256 and the model's config). None (default): the
+    look-ahead the run was trained with (``TrainConfig.lookahead_predictor``: the model kept in
+    ``model.pt``; otherwise constant velocity); ``"constant-velocity"`` forces constant velocity.
 
     With ``quantize="int8"`` the int8 graph is written beside ``output`` as ``<stem>.int8.onnx``
     and compared with the float graph. Returns the report (also what ``cdplan export`` prints).
@@ -194,8 +198,20 @@ def export_run(
     checkpoint = resolve_checkpoint(source)
     log(f"loading {checkpoint}")
     module = load_decision_module(checkpoint)
-    lookahead = {"kind": "constant-velocity"}
-    if predictor is not None:
+    lookahead: dict[str, Any] = {"kind": "constant-velocity"}
+    if predictor is None and module.predictor is not None:  # trained with a learned look-ahead
+        from cdplan.train.checkpoint import load_payload
+
+        trained = load_payload(checkpoint)["predictor"]
+        lookahead = {
+            "kind": "learned",
+            "predictor": "as trained (model.pt)",
+            "predictor_sha256": trained["sha256"],
+            "config": trained["config"],
+        }
+    elif predictor == CONSTANT_VELOCITY:
+        module.set_predictor(None)
+    elif predictor is not None:
         from cdplan.train.predictor import load_predictor
 
         model = load_predictor(predictor)
@@ -215,7 +231,11 @@ def export_run(
         metadata={
             "training": training,
             "checkpoint": str(checkpoint),
-            **({"provenance": {"lookahead": lookahead}} if predictor is not None else {}),
+            **(
+                {"provenance": {"lookahead": lookahead}}
+                if predictor is not None or module.predictor is not None
+                else {}
+            ),
             "goal_range_m": training_goal_range(training),
             "obstacle_range_m": (
                 training_obstacle_range(training) if obstacle_range == "auto" else obstacle_range

@@ -60,7 +60,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="NPZ",
         help="a learned one-step obstacle model (tools/obstacle_predictor.py fit) for the "
         "look-ahead instead of constant velocity; states with S_{t-1} (e.g. v6) only "
-        "(docs/reproduction.md, 'The causal question')",
+        "(docs/reproduction.md, 'The causal question'); 'constant-velocity' forces constant "
+        "velocity. Default: the look-ahead the run was trained with (--lookahead-predictor of "
+        "cdplan train, kept in model.pt; else constant velocity)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the parity observations")
     p.add_argument("--opset", type=int, default=17, help="ONNX opset (>= 17, default 17)")

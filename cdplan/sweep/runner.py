@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
 
+from cdplan.train.config import TrainConfig
+
 from .cell import ERROR_NAME, CellTask, cell_status, read_result, run_cell, run_cell_safe
 from .spec import SweepSpec
 from .table import build_table, write_table
@@ -73,12 +75,16 @@ def check_done(spec: SweepSpec) -> dict[str, dict[str, Any]]:
     out = {}
     # the table's metrics are read from the results: changing them needs no rerun
     ev = {k: v for k, v in spec.eval.to_dict().items() if k != "metrics"}
+    # a training option added after a result was made is absent from its config: that run had
+    # the option's default (as TrainConfig.from_dict reads old configs)
+    defaults = TrainConfig().to_dict()
     for cell in spec.cells:
         if cell_status(cell.run_dir) != "done":
             continue
         res = read_result(cell.run_dir)
         cfg = cell.config.to_dict()
-        diff = sorted(k for k in cfg if res.get("config", {}).get(k) != cfg[k])
+        stored = res.get("config", {})
+        diff = sorted(k for k in cfg if stored.get(k, defaults[k]) != cfg[k])
         diff += sorted(f"eval.{k}" for k in ev if res.get("eval", {}).get(k) != ev[k])
         if diff:
             raise ValueError(

@@ -31,15 +31,36 @@ def save_torch_atomic(path: str | os.PathLike[str], obj: Any) -> Path:
     return Path(path)
 
 
-def model_payload(module: DecisionModule, train_config: dict[str, Any] | None) -> dict[str, Any]:
-    """What ``model.pt`` holds: format, module config, value-network weights, training config."""
-    return {
+def _tensors(module: torch.nn.Module) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in module.state_dict().items()}
+
+
+def model_payload(
+    module: DecisionModule,
+    train_config: dict[str, Any] | None,
+    *,
+    predictor_sha256: str = "",
+) -> dict[str, Any]:
+    """What ``model.pt`` holds: format, module config, value-network weights, training config;
+    and, for a module whose look-ahead has a learned obstacle model (``module.predictor``,
+    ``TrainConfig.lookahead_predictor``), that model's config, weights and the sha256 of the
+    file it came from under ``predictor`` (absent otherwise, so earlier files read as before).
+    """
+    payload: dict[str, Any] = {
         "format": FORMAT_VERSION,
         "kind": "cdplan.decision_module",
         "module": module.config(),
-        "value_state": {k: v.detach().clone() for k, v in module.value.state_dict().items()},
+        "value_state": _tensors(module.value),
         "train_config": dict(train_config or {}),
     }
+    predictor = module.predictor
+    if predictor is not None:
+        payload["predictor"] = {
+            "config": predictor.config(),
+            "state": _tensors(predictor),
+            "sha256": predictor_sha256,
+        }
+    return payload
 
 
 def load_payload(path: str | os.PathLike[str], *, what: str = "path") -> dict[str, Any]:
@@ -68,7 +89,8 @@ def load_payload(path: str | os.PathLike[str], *, what: str = "path") -> dict[st
 
 
 def load_decision_module(path: str | os.PathLike) -> DecisionModule:
-    """Rebuild the trained :class:`DecisionModule` (eval mode) from a run dir or a file.
+    """Rebuild the trained :class:`DecisionModule` (eval mode) from a run dir or a file, with
+    its learned look-ahead model when it was trained with one.
 
     ``path``: a run directory (uses ``model.pt``, else ``checkpoint.pt``), or either file.
     """
@@ -95,5 +117,11 @@ def load_decision_module(path: str | os.PathLike) -> DecisionModule:
         wall_rows=m.get("wall_rows"),  # absent: one nearest-point row per wall
     )
     module.value.load_state_dict(d["value_state"])
+    if "predictor" in d:  # trained with a learned look-ahead (model_payload)
+        from .predictor import ObstaclePredictor
+
+        predictor = ObstaclePredictor(**d["predictor"]["config"])
+        predictor.load_state_dict(d["predictor"]["state"])
+        module.set_predictor(predictor)
     module.eval()
     return module

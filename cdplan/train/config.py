@@ -232,6 +232,13 @@ class TrainConfig:
         "velocities from the simulator instead of constant velocity (validation and the "
         "exported graph keep constant velocity)",
     )
+    lookahead_predictor: str = _f(
+        "",
+        "a learned one-step obstacle model (.npz of tools/obstacle_predictor.py) that moves the "
+        "obstacles in the look-ahead of every RL episode and validation instead of constant "
+        "velocity; model.pt keeps its weights, so `cdplan export` puts it in the graph. States "
+        "with S_t-1 only (e.g. v6); empty = constant velocity",
+    )
     # Training on the mix (docs/training.md, "Training on the mix").
     scenario_mix: tuple[MixEntry, ...] = _f(
         (),
@@ -299,6 +306,18 @@ class TrainConfig:
         if not (math.isfinite(self.rl_lr_final) and 0 <= self.rl_lr_final <= 1):
             raise ValueError(f"rl_lr_final: expected a value in [0, 1], got {self.rl_lr_final}")
         self.wall_rows  # noqa: B018 - WallRows checks wall_points and wall_spacing
+        if self.lookahead_predictor:
+            if self.oracle_lookahead:
+                raise ValueError(
+                    "lookahead_predictor: expected none with oracle_lookahead (the oracle gives "
+                    "the true next velocities), got "
+                    f"{self.lookahead_predictor!r}"
+                )
+            if 1 not in STATE_VARIANTS[self.state].history_obs_lags:
+                raise ValueError(
+                    f"lookahead_predictor: state {self.state!r} has no S_t-1 to predict from; "
+                    "use a state with an observation lag 1, e.g. 'v6'"
+                )
         if not (math.isfinite(self.progress_kappa) and self.progress_kappa >= 0):
             raise ValueError(
                 f"progress_kappa: expected a finite value >= 0, got {self.progress_kappa}"

@@ -21,6 +21,7 @@ lags taken from :class:`cdplan.runtime.HistoryBuffer` (see :mod:`cdplan.train.ca
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import torch
 import torch.nn.functional as F
@@ -41,6 +42,9 @@ from cdplan.runtime import (
 
 from .features import append_pad_row, goal_distance, lookahead_reward, propagate
 from .value import ValueNetwork, rotate_actions
+
+if TYPE_CHECKING:
+    from .predictor import ObstaclePredictor
 
 #: ``robot[:, V_PREF]`` keeps the column axis ([B, 1]) for broadcasting.
 V_PREF = slice(ROBOT_V_PREF, ROBOT_V_PREF + 1)
@@ -102,7 +106,7 @@ class DecisionModule(nn.Module):
         self.value = ValueNetwork(backbone=backbone, spec=self.spec)
         #: Learned one-step obstacle model of the look-ahead (:mod:`cdplan.train.predictor`),
         #: or None for constant velocity; see :meth:`set_predictor`.
-        self.predictor: nn.Module | None = None
+        self.predictor: ObstaclePredictor | None = None
         self.input_names = list(graph_input_names(self.spec))
         self.output_names = list(OUTPUT_NAMES)
         self.register_buffer(
@@ -132,12 +136,14 @@ class DecisionModule(nn.Module):
             ),
         }
 
-    def set_predictor(self, predictor: nn.Module | None) -> None:
+    def set_predictor(self, predictor: ObstaclePredictor | None) -> None:
         """Propagate the look-ahead's obstacles with ``predictor`` (an
         :class:`~cdplan.train.predictor.ObstaclePredictor`: (S_{t-1}, S_t) -> next velocities)
         instead of constant velocity; None restores constant velocity. The state must carry
         S_{t-1} (observation lag 1: the graph input ``obstacles_lag1``). Not part of
-        :meth:`config`: a study option, recorded in an export's provenance by its tool."""
+        :meth:`config`: ``model.pt`` keeps a trained-with model's weights beside it
+        (:func:`~cdplan.train.checkpoint.model_payload`) and an export records it in its
+        provenance."""
         if predictor is not None and 1 not in self.spec.history_obs_lags:
             raise ValueError(
                 f"predictor: state {self.state!r} has no observation lag 1 (S_{{t-1}}) to predict "

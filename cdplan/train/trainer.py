@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from cdplan.files import atomic_write, atomic_write_json
+from cdplan.files import atomic_write, atomic_write_json, sha256_file
 from cdplan.runtime import DEFAULT_REWARD, RewardConstants, discount
 
 from .backbones import LSTMEncoder
@@ -121,6 +121,14 @@ class _Run:
             reward=reward_constants(cfg),
             wall_rows=cfg.wall_rows,
         )
+        #: sha256 of cfg.lookahead_predictor's file ("" for constant velocity); a resumed run
+        #: must find the same file
+        self.predictor_sha256 = ""
+        if cfg.lookahead_predictor:
+            from .predictor import load_predictor
+
+            self.module.set_predictor(load_predictor(cfg.lookahead_predictor))
+            self.predictor_sha256 = sha256_file(cfg.lookahead_predictor)
         self.module.eval()
         self.value = self.module.value
         self.target = copy.deepcopy(self.value)
@@ -189,9 +197,17 @@ class _Run:
             "il_demos": dict(self.il_demos),
             "val_history": list(self.val_history),
             "rows": [dict(r) for r in self.rows],
+            "predictor_sha256": self.predictor_sha256,
         }
 
     def load_state_dict(self, d: dict[str, Any]) -> None:
+        saved_sha = d.get("predictor_sha256", "")  # absent in checkpoints before the option
+        if saved_sha != self.predictor_sha256:
+            raise ValueError(
+                f"resume: lookahead_predictor {self.cfg.lookahead_predictor!r} is not the file "
+                f"the run was trained with (sha256 {self.predictor_sha256[:12] or 'none'}, "
+                f"checkpoint {saved_sha[:12] or 'none'})"
+            )
         self.phase = d["phase"]
         self.episode = int(d["episode"])
         self.target_updates = int(d["target_updates"])
@@ -616,7 +632,10 @@ def train(
         finally:
             if bar:
                 bar.stop()
-        save_torch_atomic(out / MODEL_NAME, model_payload(run.module, config.to_dict()))
+        save_torch_atomic(
+            out / MODEL_NAME,
+            model_payload(run.module, config.to_dict(), predictor_sha256=run.predictor_sha256),
+        )
         run.checkpoint()
         summary = {
             "config": config.to_dict(),

@@ -142,3 +142,47 @@ def test_cdplan_export_predictor_needs_a_lag1_state(run_dir, tmp_path, capsys):
     assert "predictor: state 'causal' has no observation lag 1" in capsys.readouterr().err
     assert main([*args, str(tmp_path / "none.npz")]) == 2
     assert "predictor: no such file" in capsys.readouterr().err
+
+
+def test_cdplan_export_keeps_the_look_ahead_a_run_was_trained_with(tmp_path, cli_json):
+    from cdplan.train.predictor import ObstaclePredictor
+
+    torch.manual_seed(0)
+    model = ObstaclePredictor(neighbours=2, hidden=8)
+    torch.nn.init.normal_(model.net[-1].weight, std=0.5)
+    module = DecisionModule(backbone="lstm-rl", state="v6")
+    module.set_predictor(model)
+    run = tmp_path / "v6"
+    run.mkdir()
+    payload = model_payload(module, {"scenario": "circle-crossing"}, predictor_sha256="ab" * 32)
+    save_torch_atomic(run / "model.pt", payload)
+    trained = cli_json(
+        [
+            "export",
+            str(run),
+            "-o",
+            str(tmp_path / "t.onnx"),
+            "--samples",
+            "60",
+            "--json",
+            str(tmp_path / "t.json"),
+        ],
+        tmp_path / "t.json",
+    )
+    assert trained["ok"] and trained["parity"]["mismatches"] == 0
+    assert trained["lookahead"] == {
+        "kind": "learned",
+        "predictor": "as trained (model.pt)",
+        "predictor_sha256": "ab" * 32,
+        "config": model.config(),
+    }
+    assert Planner.load(tmp_path / "t.onnx").spec.provenance["lookahead"] == trained["lookahead"]
+    cv = cli_json(
+        [
+            *("export", str(run), "-o", str(tmp_path / "cv.onnx"), "--samples", "60"),
+            *("--predictor", "constant-velocity", "--json", str(tmp_path / "cv.json")),
+        ],
+        tmp_path / "cv.json",
+    )
+    assert cv["ok"] and cv["lookahead"] == {"kind": "constant-velocity"}
+    assert trained["sha256"] != cv["sha256"]

@@ -141,6 +141,21 @@ def test_a_done_cell_made_with_other_settings_stops_the_sweep(spec_data):
         run_sweep(changed, cell_fn=fake_cell, log=lambda _: None)
 
 
+def test_a_training_option_added_later_reads_as_its_default_in_done_cells(spec_data):
+    import json
+
+    spec = parse_spec(spec_data)
+    first = run_sweep(spec, cell_fn=fake_cell, log=lambda _: None)
+    for cell in spec.cells:  # as if made before the option existed
+        path = cell.run_dir / "result.json"
+        res = json.loads(path.read_text())
+        del res["config"]["lookahead_predictor"]
+        path.write_text(json.dumps(res))
+    again = run_sweep(spec, cell_fn=fake_cell, log=lambda _: None)
+    assert set(_calls(spec).values()) == {1}  # nothing rerun
+    assert again.table == first.table
+
+
 def test_ray_address_needs_the_ray_backend(spec_data):
     with pytest.raises(ValueError, match=re.escape("--ray-address: only with --backend ray")):
         run_sweep(parse_spec(spec_data), ray_address="auto", cell_fn=fake_cell)

@@ -30,6 +30,7 @@ NEW_DEFAULTS = {
     "progress_kappa": 0.0,
     "autocast_bf16": False,
     "oracle_lookahead": False,
+    "lookahead_predictor": "",
     "orea_drop": 0.0,
     "icarl_penalty": "none",
     "icarl_weight": 1.0,

@@ -177,3 +177,54 @@ def test_fitting_beats_constant_velocity_on_its_data_and_files_round_trip(tmp_pa
 def test_bad_settings(kwargs, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         ObstaclePredictor(**kwargs)
+
+
+# -- training with the learned look-ahead (TrainConfig.lookahead_predictor) ----------------------
+def _nonzero_predictor(path, seed: int) -> ObstaclePredictor:
+    torch.manual_seed(seed)
+    model = ObstaclePredictor(neighbours=2, hidden=8)
+    torch.nn.init.normal_(model.net[-1].weight, std=0.3)  # not constant velocity
+    save_predictor(model, path)
+    return model
+
+
+def test_training_with_the_predictor_keeps_it_in_model_pt_and_checks_it_on_resume(tmp_path):
+    from cdplan.files import sha256_file
+    from cdplan.train import load_decision_module, preset, train
+    from cdplan.train.checkpoint import load_payload
+
+    model = _nonzero_predictor(tmp_path / "p.npz", seed=0)
+    cfg = preset("smoke").replace(state="v6", lookahead_predictor=str(tmp_path / "p.npz"))
+    assert train(cfg, tmp_path / "run", stop_after=8) == {"stopped_at": 8}
+    _nonzero_predictor(tmp_path / "p.npz", seed=1)  # the file changes under the run
+    with pytest.raises(ValueError, match=re.escape("resume: lookahead_predictor")):
+        train(cfg, tmp_path / "run", resume=True)
+    save_predictor(model, tmp_path / "p.npz")  # the same weights again: same bytes, same sha
+    train(cfg, tmp_path / "run", resume=True)
+    saved = load_payload(tmp_path / "run" / "model.pt")["predictor"]
+    assert saved["sha256"] == sha256_file(tmp_path / "p.npz")
+    assert saved["config"] == model.config()
+    loaded = load_decision_module(tmp_path / "run")
+    assert loaded.predictor is not None
+    obst, mask, prev, pmask = _scene()
+    with torch.no_grad():
+        torch.testing.assert_close(
+            loaded.predictor(obst, mask, prev, pmask), model(obst, mask, prev, pmask)
+        )
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"state": "causal"}, "lookahead_predictor: state 'causal' has no S_t-1 to predict from"),
+        (
+            {"state": "v6", "oracle_lookahead": True},
+            "lookahead_predictor: expected none with oracle_lookahead",
+        ),
+    ],
+)
+def test_lookahead_predictor_settings_are_checked(changes, message):
+    from cdplan.train import preset
+
+    with pytest.raises(ValueError, match=re.escape(message)):
+        preset("smoke").replace(lookahead_predictor="p.npz", **changes)
