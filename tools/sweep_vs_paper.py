@@ -2,7 +2,8 @@
 (docs/reproduction.md, Tables 6-8).
 
     python tools/sweep_vs_paper.py SPEC.toml [SPEC.toml ...] --paper table6
-        [--base-state noncausal] [--out DIR ...] [--markdown OUT] [--json OUT]
+        [--base-state noncausal | --base-preset PRESET] [--out DIR ...] [--markdown OUT]
+        [--json OUT]
 
 Reads the finished cells' ``result.json`` of each spec (run from the folder the specs' relative
 ``out`` paths start in; unfinished cells are listed as missing seeds). ``--out`` reads a spec's
@@ -18,7 +19,8 @@ the finished cells' ``runs/<cell id>/result.json`` are committed. Two markdown t
   t-interval over those seeds; and, where the cells' ``result.json`` hold per-case
   ``outcomes``, the difference paired per test case over all (seed, case) pairs with a 95 %
   bootstrap interval over cases (:func:`cdplan.eval.stats.paired_difference`): the
-  case-to-case noise removed, the seed-to-seed spread not included.
+  case-to-case noise removed, the seed-to-seed spread not included. With ``--base-preset``
+  the differences are to the row with that preset and otherwise equal axes instead.
 
 ``--paper``: ``table6`` matches (backbone, state, scenario); ``table7`` matches LSTM-RL rows
 by state; ``table8`` matches ``fast`` causal LSTM-RL (CD) and the non-causal ``orea`` and
@@ -140,9 +142,15 @@ def _case_pairs(
 
 
 def summarize(
-    cells: dict[Key, dict[int, dict[str, Any]]], *, paper_table: str, base_state: str
+    cells: dict[Key, dict[int, dict[str, Any]]],
+    *,
+    paper_table: str,
+    base_state: str,
+    base_preset: str | None = None,
 ) -> dict[str, Any]:
-    """The rows and the seed-paired differences (see the module docstring), JSON-ready."""
+    """The rows and the seed-paired differences (see the module docstring), JSON-ready;
+    against the ``base_preset`` row of the same state when given, else the ``base_state``
+    row of the same preset."""
     lookup = PAPER[paper_table]
     # scenario-major, as the paper's tables; grid order within a scenario (a stable sort)
     scenarios = list(dict.fromkeys(key[0] for key in cells))
@@ -169,8 +177,12 @@ def summarize(
     diffs = []
     for key, seeds in ordered:
         scenario, backbone, state, preset = key
-        base = cells.get((scenario, backbone, base_state, preset))
-        if state == base_state or base is None:
+        if base_preset is None:
+            base_key = (scenario, backbone, base_state, preset)
+        else:
+            base_key = (scenario, backbone, state, base_preset)
+        base = cells.get(base_key)
+        if base_key == key or base is None:
             continue
         common = sorted(set(seeds) & set(base))
         if not common:
@@ -183,7 +195,7 @@ def summarize(
             {
                 "scenario": scenario,
                 "method": method_name(backbone, state, preset),
-                "base": method_name(backbone, base_state, preset),
+                "base": method_name(*base_key[1:]),
                 "seeds": common,
                 "per_seed": per_seed,
                 "mean": _mean(per_seed),
@@ -191,7 +203,13 @@ def summarize(
                 "cases": None if pairs is None else paired_difference(*pairs),
             }
         )
-    return {"paper": paper_table, "base_state": base_state, "rows": rows, "differences": diffs}
+    return {
+        "paper": paper_table,
+        "base_state": base_state,
+        **({"base_preset": base_preset} if base_preset is not None else {}),
+        "rows": rows,
+        "differences": diffs,
+    }
 
 
 def _signed(x: float | None) -> str:
@@ -274,6 +292,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="state the differences are taken against (Table 7's non-causal cells are 'v4')",
     )
     parser.add_argument(
+        "--base-preset",
+        default=None,
+        help="take the differences against this preset's row of the same state instead "
+        "(e.g. the constant-velocity cells of a look-ahead comparison)",
+    )
+    parser.add_argument(
         "--out",
         action="append",
         help="read a spec's cells from this sweep folder (once per spec, in order)",
@@ -282,7 +306,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--json", help="also write the summary to this JSON file")
     args = parser.parse_args(argv)
     summary = summarize(
-        gather(args.specs, args.out), paper_table=args.paper, base_state=args.base_state
+        gather(args.specs, args.out),
+        paper_table=args.paper,
+        base_state=args.base_state,
+        base_preset=args.base_preset,
     )
     md = markdown(summary)
     print(md)

@@ -139,3 +139,21 @@ def test_case_pairs_need_outcomes_on_the_same_sets():
     assert pairs([None], [{"a": "s"}]) is None
     assert pairs([{"a": "ss"}], [{"a": "s"}]) is None
     assert pairs([{"a": "s"}], [{"b": "s"}]) is None
+
+
+def test_base_preset_pairs_presets_of_the_same_state():
+    def cell(success: float, outcomes: str) -> dict:
+        metrics = {"cases": 2, "success_rate": success, "collision_rate": 1 - success}
+        metrics |= {"timeout_rate": 0.0, "nav_time": 11.0, "reward": 0.3}
+        return {**metrics, "outcomes": {"1-3": outcomes}}
+
+    cells = {
+        ("circle-crossing", "lstm-rl", "v6", "cv"): {0: cell(0.5, "sc"), 1: cell(0.5, "cs")},
+        ("circle-crossing", "lstm-rl", "v6", "learned"): {0: cell(1.0, "ss"), 1: cell(0.5, "cs")},
+    }
+    doc = _tool().summarize(cells, paper_table="none", base_state="noncausal", base_preset="cv")
+    (d,) = doc["differences"]
+    assert (d["method"], d["base"]) == ("LSTM-RL v6 (learned)", "LSTM-RL v6 (cv)")
+    assert d["per_seed"] == [0.5, 0.0] and d["cases"]["n"] == 4
+    assert d["cases"]["difference"] == pytest.approx(0.25)
+    assert doc["base_preset"] == "cv"
