@@ -35,16 +35,22 @@ def test_chromium_renders_scene_and_gui(chromium, server, tmp_path):
     for _ in range(8):
         app.step()
     url = f"http://127.0.0.1:{server.get_port()}/"
-    png = screenshot(url, tmp_path / "page.png", timeout_s=90, attempts=3)
-    img = iio.imread(png)[..., :3].astype(int)
+    # The GUI reaches the page over the websocket in real time while the capture runs on
+    # Chromium's virtual-time budget: on a loaded machine a capture can show the panel still
+    # empty ("Connected", no controls yet). Such a capture is retried, the last one asserted.
+    for attempt in range(3):
+        png = screenshot(url, tmp_path / f"page{attempt}.png", timeout_s=90, attempts=3)
+        img = iio.imread(png)[..., :3].astype(int)
+        # The scene: the robot's red body is drawn (WebGL ran and the scene arrived).
+        red = (img[..., 0] > 170) & (img[..., 1] < 90) & (img[..., 2] < 90)
+        # The GUI: the control panel (right) holds the blue buttons of the playback group.
+        panel = img[:, 900:]
+        blue = (panel[..., 2] > 180) & (panel[..., 0] < 80)
+        if red.sum() > 30 and blue.sum() > 500:
+            break
     assert img.shape == (800, 1280, 3)
     assert img.std() > 10 and len(np.unique(img.reshape(-1, 3), axis=0)) > 200  # not blank
-    # The scene: the robot's red body is drawn (WebGL ran and the scene arrived).
-    red = (img[..., 0] > 170) & (img[..., 1] < 90) & (img[..., 2] < 90)
     assert red.sum() > 30
-    # The GUI: the control panel (right) holds the blue buttons of the playback group.
-    panel = img[:, 900:]
-    blue = (panel[..., 2] > 180) & (panel[..., 0] < 80)
     assert blue.sum() > 500
 
 

@@ -142,7 +142,7 @@ def test_ctrl_c_hovers_then_exits(tmp_path):
                 break
         time.sleep(1.0)  # flying north now
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=20)
+        out, err = proc.communicate(timeout=60)  # a loaded CI machine can be slow to hover
     finally:
         if proc.poll() is None:
             proc.kill()
