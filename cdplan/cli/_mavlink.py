@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
 from typing import Any
 
 from cdplan._scenarios import SCENARIOS
@@ -21,7 +25,7 @@ examples:
 Frames: planner x = East, y = North (metres); --start names the planner-frame point where the
 vehicle is when the flight begins (default 0,0: --goal is relative to the start).
 Exit status: 0 goal reached; 1 collision or timeout; 3 aborted (heartbeat lost, mode refused
-or left, setup failed); 130 Ctrl-C (after hovering); 2 bad arguments.
+or left, setup failed); 130 Ctrl-C or SIGTERM (after hovering); 2 bad arguments.
 """
 
 
@@ -228,6 +232,28 @@ def bridge_config(args: argparse.Namespace) -> tuple[Any, str | None]:
     return config, key_text
 
 
+@contextlib.contextmanager
+def _stop_signals() -> Iterator[None]:
+    """SIGINT and SIGTERM raise ``KeyboardInterrupt`` inside the block (the bridge then hovers
+    and exits with 130), whatever the process inherited: a shell starts background jobs with
+    SIGINT ignored, and a supervisor (systemd, docker stop) stops with SIGTERM; a bridge that
+    cannot be stopped cleanly keeps streaming setpoints. The previous handlers come back after.
+    Only the main thread can set handlers; elsewhere the block runs unchanged."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    saved = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+
+
 def run(args: argparse.Namespace) -> int:
     from ._checks import check_options
 
@@ -296,7 +322,8 @@ def run(args: argparse.Namespace) -> int:
         config=config, planner=planner, planner_name=label, link=link, log=log, on_tick=on_tick
     )
     try:
-        report = bridge.fly()
+        with _stop_signals():
+            report = bridge.fly()
     finally:
         bridge.close()
         if mock is not None:

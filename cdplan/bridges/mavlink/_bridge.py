@@ -118,8 +118,9 @@ class MavlinkBridge:
             outcome, reason = self._plan_loop(frame)
             log.plan_end = (self.io.clock(), log.sent)
             self._finish(frame)
-        except KeyboardInterrupt:
-            outcome, reason = "aborted", "interrupted (Ctrl-C): hovered, then exited"
+        except KeyboardInterrupt as exc:  # Ctrl-C, or a stop signal turned into one
+            what = "SIGTERM" if exc.args == ("SIGTERM",) else "Ctrl-C"
+            outcome, reason = "aborted", f"interrupted ({what}): hovered, then exited"
             self._stop(reason, frame)
             self.interrupted = True
         except BridgeAbort as exc:

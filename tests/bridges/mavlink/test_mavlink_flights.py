@@ -107,7 +107,20 @@ def test_mock_flight_bundled_planner(flavor, tmp_path):
     assert p.returncode == 0 and r["outcome"] == "reached", p.stdout + p.stderr
 
 
-def test_ctrl_c_hovers_then_exits(tmp_path):
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize(
+    ("stop", "inherited", "said"),
+    [
+        (signal.SIGINT, None, "Ctrl-C"),
+        (signal.SIGINT, _ignore_sigint, "Ctrl-C"),  # a shell's background job ignores SIGINT
+        (signal.SIGTERM, None, "SIGTERM"),  # kill, systemd, docker stop
+    ],
+    ids=["sigint", "sigint-inherited-ignored", "sigterm"],
+)
+def test_ctrl_c_hovers_then_exits(tmp_path, stop, inherited, said):
     record = tmp_path / "mock.json"
     proc = subprocess.Popen(
         [
@@ -134,6 +147,7 @@ def test_ctrl_c_hovers_then_exits(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=inherited,
     )
     try:
         deadline = time.monotonic() + 30
@@ -141,13 +155,13 @@ def test_ctrl_c_hovers_then_exits(tmp_path):
             if "at altitude" in line or time.monotonic() > deadline:
                 break
         time.sleep(1.0)  # flying north now
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(stop)
         out, err = proc.communicate(timeout=60)  # a loaded CI machine can be slow to hover
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130, out + err
-    assert "interrupted (Ctrl-C)" in out
+    assert f"interrupted ({said})" in out
     log = json.loads(record.read_text())
     sp = np.asarray(log["setpoints"], dtype=np.float64)
     moving = np.nonzero(sp[:, 2] > 0.5)[0]  # flying north: vx (north) > 0.5
