@@ -202,12 +202,11 @@ def export_run(
     if predictor is None and module.predictor is not None:  # trained with a learned look-ahead
         from cdplan.train.checkpoint import load_payload
 
-        trained = load_payload(checkpoint)["predictor"]
         lookahead = {
             "kind": "learned",
             "predictor": "as trained (model.pt)",
-            "predictor_sha256": trained["sha256"],
-            "config": trained["config"],
+            "predictor_sha256": load_payload(checkpoint)["predictor"]["sha256"],
+            "config": module.predictor.config(),
         }
     elif predictor == CONSTANT_VELOCITY:
         module.set_predictor(None)
@@ -231,9 +230,10 @@ def export_run(
         metadata={
             "training": training,
             "checkpoint": str(checkpoint),
+            # recorded when asked for, or when the run was trained with a learned look-ahead
             **(
                 {"provenance": {"lookahead": lookahead}}
-                if predictor is not None or module.predictor is not None
+                if predictor is not None or lookahead["kind"] == "learned"
                 else {}
             ),
             "goal_range_m": training_goal_range(training),
