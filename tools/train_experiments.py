@@ -117,22 +117,61 @@ def collect(spec) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
             test = test["value"] if isinstance(test, dict) else test
         val = s["validation"]["success_rate"]
         finals[(cell.preset, cell.state)].append((cell.seed, val, s["wall_time_s"], test))
+    return curves, summarize(finals, [str(p) for p in spec.grid["preset"]])
+
+
+#: The preset the other rows are compared with when the grid has it.
+BASELINE = "baseline"
+
+
+def summarize(
+    finals: dict[tuple[str, str], list[tuple[int, float, float, float | None]]],
+    presets: list[str],
+) -> list[dict[str, Any]]:
+    """One row per (preset, state) from ``(seed, final val success, wall time s, test success)``
+    per finished cell: means over seeds with a 95 % t-interval over seeds
+    (:func:`cdplan.eval.stats.seed_interval`; empty with fewer than two seeds), per-seed values,
+    and, when the grid has a ``baseline`` preset, the difference of the validation means from
+    the baseline's of the same state over the seeds both have finished (paired by seed)."""
+    from cdplan.eval.stats import seed_interval
+
+    def interval(values: list[float]) -> str:
+        ci = seed_interval(values)
+        return "" if ci is None else f"[{ci[0]:.3f}, {ci[1]:.3f}]"
+
+    base = {
+        state: {s: v for s, v, _, _ in runs}
+        for (preset, state), runs in finals.items()
+        if preset == BASELINE
+    }
+    order = {p: i for i, p in enumerate(presets)}
     table = []
-    for (preset, state), runs in finals.items():
+    for (preset, state), runs in sorted(
+        finals.items(), key=lambda kv: (kv[0][1], order.get(kv[0][0], len(order)), kv[0][0])
+    ):
+        runs = sorted(runs)
         vals = [v for _, v, _, _ in runs]
         tests = [t for *_, t in runs if t is not None]
+        ref = base.get(state, {})
+        paired = [v - ref[s] for s, v, _, _ in runs if s in ref]
         table.append(
             {
                 "preset": preset,
                 "state": state,
-                "seeds": len(runs),
+                "seeds": " ".join(str(s) for s, *_ in runs),
                 "val_success_mean": statistics.fmean(vals),
+                "val_success_ci95": interval(vals),
                 "val_success_per_seed": " ".join(f"{v:.3f}" for v in vals),
+                "val_minus_baseline": (
+                    statistics.fmean(paired) if paired and preset != BASELINE else None
+                ),
                 "wall_time_min_mean": statistics.fmean(w for _, _, w, _ in runs) / 60,
+                "wall_time_min_per_seed": " ".join(f"{w / 60:.1f}" for _, _, w, _ in runs),
                 "test_success_mean": statistics.fmean(tests) if tests else None,
+                "test_success_per_seed": " ".join(f"{t:.3f}" for t in tests),
             }
         )
-    return curves, table
+    return table
 
 
 def _csv_text(rows: list[dict[str, Any]], columns) -> str:
@@ -171,6 +210,20 @@ def read_curves(path: Path) -> list[dict[str, Any]]:
     ]
 
 
+def mean_curve(
+    runs: list[list[tuple[int, float, float]]],
+) -> tuple[list[float], list[float]]:
+    """The mean over seeds of ``(episode, wall time, success)`` points at each episode that
+    every seed validated at: ``(mean wall times, mean successes)`` in episode order."""
+    common = set.intersection(*({e for e, _, _ in pts} for pts in runs))
+    xs, ys = [], []
+    for episode in sorted(common):
+        at = [next((t, v) for e, t, v in pts if e == episode) for pts in runs]
+        xs.append(statistics.fmean(t for t, _ in at))
+        ys.append(statistics.fmean(v for _, v in at))
+    return xs, ys
+
+
 def plot(
     curves: list[dict[str, Any]],
     presets: list[str],
@@ -178,7 +231,8 @@ def plot(
     reference: list[dict[str, Any]] | None = None,
 ) -> bytes:
     """The success-vs-wall-time figure as PNG bytes; ``reference`` rows (other presets, e.g.
-    from earlier sessions) are drawn dashed, after the spec's presets."""
+    from earlier sessions) are drawn dashed, after the spec's presets. A preset with several
+    seeds: one faint line per seed and a bold one through their means (:func:`mean_curve`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -195,11 +249,20 @@ def plot(
             runs = defaultdict(list)
             for r in everything:
                 if r["state"] == state and r["preset"] == preset and r["success"] is not None:
-                    runs[r["seed"]].append((r["wall_time"] / 60, r["success"]))
-            for j, (_, pts) in enumerate(sorted(runs.items())):
-                xs, ys = zip(*sorted(pts), strict=True)
-                label = preset if j == 0 else None
-                ax.plot(xs, ys, style, ms=3, color=colours(k % 20), label=label)
+                    runs[r["seed"]].append((r["episode"], r["wall_time"] / 60, r["success"]))
+            if not runs:
+                continue
+            colour = colours(k % 20)
+            thin = len(runs) > 1  # several seeds: each faint, their mean drawn bold
+            for pts in runs.values():
+                _, xs, ys = zip(*sorted(pts), strict=True)
+                label = None if thin else preset
+                alpha = 0.3 if thin else 1.0
+                ax.plot(xs, ys, style, ms=2, lw=0.7, color=colour, alpha=alpha, label=label)
+            if thin:
+                xs, ys = mean_curve(list(runs.values()))
+                n = len(runs)
+                ax.plot(xs, ys, style, ms=3, lw=1.8, color=colour, label=f"{preset} ({n} seeds)")
         ax.set(title=state, xlabel="wall time (min)", ylabel="validation success", ylim=(0, 1))
         ax.grid(alpha=0.3)
     axes[0][-1].legend(fontsize=7, loc="lower right")

@@ -5,6 +5,7 @@ the effect it documents; each completes a smoke run through ``cdplan train``."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import hashlib
 import json
 import re
@@ -392,10 +393,8 @@ def test_smoke_run_with_each_option(tmp_path, capsys, options):
         assert summary["module"]["reward"]["progress_kappa"] == 0.1
 
 
-def test_the_experiment_grid_spec_parses_and_sets_each_option():
+def _experiments_tool():
     import importlib.util
-
-    from cdplan.sweep.spec import parse_spec
 
     root = Path(__file__).resolve().parents[2]
     spec_file = importlib.util.spec_from_file_location(
@@ -403,6 +402,13 @@ def test_the_experiment_grid_spec_parses_and_sets_each_option():
     )
     tool = importlib.util.module_from_spec(spec_file)
     spec_file.loader.exec_module(tool)
+    return tool
+
+
+def test_the_experiment_grid_spec_parses_and_sets_each_option():
+    from cdplan.sweep.spec import parse_spec
+
+    tool = _experiments_tool()
     kw = {"seeds": None, "states": None, "out": None, "jobs": None, "eval_cases": None}
     full = parse_spec(tool.spec_data(tool.DEFAULT_SPEC, base=None, **kw))
     assert len(full.cells) == 66
@@ -418,3 +424,78 @@ def test_the_experiment_grid_spec_parses_and_sets_each_option():
     assert {(c.preset, c.state): c.config for c in small.cells}[("oracle", "causal")] == preset(
         "smoke", oracle_lookahead=True
     )
+
+
+#: The fast-base experiment grid: preset -> the one field it changes in `fast` (none: baseline).
+FAST_EXPERIMENTS = {
+    "baseline": {},
+    "sgd": {"optimizer": "sgd"},
+    "drop": {"timeout_episodes": "drop"},
+    "nstep4": {"n_step": 4},
+    "progress": {"progress_kappa": 0.1},
+    "oracle": {"oracle_lookahead": True},
+    "imitation3000": {"il_episodes": 3000},
+    "target25": {"target_update": 25},
+    "batches100": {"batches_per_episode": 100},
+}
+
+
+def test_the_fast_experiment_grid_changes_one_field_of_fast_per_row():
+    from cdplan.sweep.spec import parse_spec
+
+    tool = _experiments_tool()
+    path = tool.ROOT / "examples" / "sweeps" / "fast_experiments.toml"
+    kw = {"seeds": None, "states": None, "out": None, "jobs": None, "eval_cases": None}
+    spec = parse_spec(tool.spec_data(path, **kw))
+    assert len(spec.cells) == 9 * 2 * 3
+    fast = preset("fast")
+    for cell in spec.cells:
+        expected = fast.replace(state=cell.state, seed=cell.seed, **FAST_EXPERIMENTS[cell.preset])
+        assert cell.config == expected, cell.id
+        changed = {
+            k for k, v in dataclasses.asdict(cell.config).items() if v != getattr(fast, k)
+        } - {"state", "seed"}
+        assert changed == set(FAST_EXPERIMENTS[cell.preset]), cell.id
+
+
+def test_experiment_summary_intervals_and_paired_difference_from_baseline():
+    tool = _experiments_tool()
+    finals = {
+        ("sgd", "causal"): [(1, 0.90, 600.0, 0.91), (0, 0.80, 660.0, None)],
+        ("baseline", "causal"): [
+            (0, 0.95, 540.0, 0.96),
+            (1, 0.97, 600.0, 0.98),
+            (2, 0.99, 480.0, 0.97),
+        ],
+        ("baseline", "noncausal"): [(0, 0.93, 420.0, None)],
+    }
+    rows = tool.summarize(finals, ["baseline", "sgd"])
+    assert [(r["preset"], r["state"]) for r in rows] == [
+        ("baseline", "causal"),
+        ("sgd", "causal"),
+        ("baseline", "noncausal"),
+    ]
+    base, sgd, single = rows
+    assert base["seeds"] == "0 1 2"
+    assert base["val_success_mean"] == pytest.approx(0.97)
+    # t-interval of (0.95, 0.97, 0.99): 0.97 +- t_{0.975,2} * 0.02 / sqrt(3)
+    assert base["val_success_ci95"] == "[0.920, 1.020]"
+    assert base["val_minus_baseline"] is None
+    assert base["wall_time_min_mean"] == pytest.approx(9.0)
+    assert base["test_success_per_seed"] == "0.960 0.980 0.970"
+    # paired by seed: (0.80 - 0.95 + 0.90 - 0.97) / 2
+    assert sgd["val_minus_baseline"] == pytest.approx(-0.11)
+    assert sgd["val_success_per_seed"] == "0.800 0.900"
+    assert sgd["test_success_mean"] == pytest.approx(0.91)
+    assert single["val_success_ci95"] == ""  # one seed: no spread over seeds
+
+
+def test_mean_curve_averages_the_episodes_every_seed_validated_at():
+    tool = _experiments_tool()
+    runs = [
+        [(0, 1.0, 0.4), (500, 3.0, 0.8), (1000, 5.0, 0.9)],
+        [(500, 4.0, 0.6), (0, 2.0, 0.2)],  # unfinished, unordered
+    ]
+    xs, ys = tool.mean_curve(runs)
+    assert xs == pytest.approx([1.5, 3.5])
+    assert ys == pytest.approx([0.3, 0.7])
