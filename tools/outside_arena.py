@@ -42,6 +42,20 @@ def drive(
     return None, path
 
 
+def time_ratios(planner: Planner, distance_m: float) -> list[float]:
+    """Arrival time over the straight-line time ``d / v_pref`` (v_pref = 1 m/s) of a goal
+    ``distance_m`` away from rest, for each of :data:`OFFSETS` x :data:`HEADINGS`
+    (``inf``: not arrived within ``3 d + 60`` s)."""
+    out = []
+    for off in OFFSETS:
+        for h in HEADINGS:
+            start = np.asarray(off)
+            goal = start + distance_m * np.array([math.cos(h), math.sin(h)])
+            t, _ = drive(planner, start=start, goal=goal, time_limit=3 * distance_m + 60)
+            out.append(math.inf if t is None else t / distance_m)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--models", nargs="+", default=["cd-lstm-rl", "lstm-rl"])
@@ -56,15 +70,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{planner.spec.goal_range_m:g} m"
         )
         for d in args.distances:
-            row = []
-            for off in OFFSETS:
-                for h in HEADINGS:
-                    start = np.asarray(off)
-                    goal = start + d * np.array([math.cos(h), math.sin(h)])
-                    t, _ = drive(planner, start=start, goal=goal, time_limit=3 * d + 60)
-                    r = math.inf if t is None else t / d  # v_pref = 1 m/s
-                    row.append(r)
-                    ratios.append(r)
+            row = time_ratios(planner, d)
+            ratios += row
             print(
                 f"  {d:7.0f} m: time / straight-line time  worst {max(row):.3f}  "
                 f"median {float(np.median(row)):.3f}"

@@ -31,6 +31,7 @@ import argparse
 import copy
 import csv
 import io
+import math
 import statistics
 import sys
 from collections import defaultdict
@@ -86,7 +87,7 @@ def collect(spec) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     import json
 
     curves: list[dict[str, Any]] = []
-    finals: dict[tuple[str, str], list[tuple[int, float, float, float | None]]] = defaultdict(list)
+    finals: dict[tuple[str, str], list[tuple]] = defaultdict(list)
     for cell in spec.cells:
         run = spec.runs_dir / cell.id
         log = run / "log.csv"
@@ -116,7 +117,8 @@ def collect(spec) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
             test = json.loads((run / "result.json").read_text())["metrics"]["success_rate"]
             test = test["value"] if isinstance(test, dict) else test
         val = s["validation"]["success_rate"]
-        finals[(cell.preset, cell.state)].append((cell.seed, val, s["wall_time_s"], test))
+        open8 = open_space_ratios(run / "model.onnx") if (run / "model.onnx").is_file() else None
+        finals[(cell.preset, cell.state)].append((cell.seed, val, s["wall_time_s"], test, open8))
     return curves, summarize(finals, [str(p) for p in spec.grid["preset"]])
 
 
@@ -124,15 +126,45 @@ def collect(spec) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
 BASELINE = "baseline"
 
 
+def open_space_ratios(model: Path) -> list[float]:
+    """The open-space check of ``tools/outside_arena.py`` at 8 m (no obstacles, from rest, 9
+    goals): arrival time over the straight-line time per goal, ``inf`` where not arrived.
+    Cached beside the model (``open_space_8m.json``, keyed by the model's sha256)."""
+    import hashlib
+    import importlib.util
+    import json
+
+    from cdplan import Planner
+    from cdplan.files import atomic_write
+
+    sha = hashlib.sha256(model.read_bytes()).hexdigest()
+    cache = model.parent / "open_space_8m.json"
+    if cache.is_file():
+        data = json.loads(cache.read_text())
+        if data.get("model_sha256") == sha:
+            return [math.inf if r is None else r for r in data["ratios"]]
+    loader = importlib.util.spec_from_file_location(
+        "outside_arena", ROOT / "tools" / "outside_arena.py"
+    )
+    tool = importlib.util.module_from_spec(loader)
+    loader.loader.exec_module(tool)
+    ratios = tool.time_ratios(Planner.load(model), 8.0)
+    stored = [r if math.isfinite(r) else None for r in ratios]
+    atomic_write(cache, json.dumps({"model_sha256": sha, "ratios": stored}) + "\n")
+    return ratios
+
+
 def summarize(
-    finals: dict[tuple[str, str], list[tuple[int, float, float, float | None]]],
+    finals: dict[tuple[str, str], list[tuple]],
     presets: list[str],
 ) -> list[dict[str, Any]]:
-    """One row per (preset, state) from ``(seed, final val success, wall time s, test success)``
-    per finished cell: means over seeds with a 95 % t-interval over seeds
-    (:func:`cdplan.eval.stats.seed_interval`; empty with fewer than two seeds), per-seed values,
-    and, when the grid has a ``baseline`` preset, the difference of the validation means from
-    the baseline's of the same state over the seeds both have finished (paired by seed)."""
+    """One row per (preset, state) from ``(seed, final val success, wall time s, test success,
+    open-space ratios or None)`` per finished cell: means over seeds with a 95 % t-interval
+    over seeds (:func:`cdplan.eval.stats.seed_interval`; empty with fewer than two seeds),
+    per-seed values, and, when the grid has a ``baseline`` preset, the difference of the
+    validation means from the baseline's of the same state over the seeds both have finished
+    (paired by seed). ``open8_*``: per seed, of :func:`open_space_ratios`' 9 goals, how many
+    were reached and the median time ratio (``inf`` when fewer than half arrived)."""
     from cdplan.eval.stats import seed_interval
 
     def interval(values: list[float]) -> str:
@@ -140,7 +172,7 @@ def summarize(
         return "" if ci is None else f"[{ci[0]:.3f}, {ci[1]:.3f}]"
 
     base = {
-        state: {s: v for s, v, _, _ in runs}
+        state: {s: v for s, v, *_ in runs}
         for (preset, state), runs in finals.items()
         if preset == BASELINE
     }
@@ -150,10 +182,11 @@ def summarize(
         finals.items(), key=lambda kv: (kv[0][1], order.get(kv[0][0], len(order)), kv[0][0])
     ):
         runs = sorted(runs)
-        vals = [v for _, v, _, _ in runs]
-        tests = [t for *_, t in runs if t is not None]
+        vals = [v for _, v, *_ in runs]
+        tests = [t for _, _, _, t, _ in runs if t is not None]
+        opens = [o for *_, o in runs if o is not None]
         ref = base.get(state, {})
-        paired = [v - ref[s] for s, v, _, _ in runs if s in ref]
+        paired = [v - ref[s] for s, v, *_ in runs if s in ref]
         table.append(
             {
                 "preset": preset,
@@ -165,10 +198,14 @@ def summarize(
                 "val_minus_baseline": (
                     statistics.fmean(paired) if paired and preset != BASELINE else None
                 ),
-                "wall_time_min_mean": statistics.fmean(w for _, _, w, _ in runs) / 60,
-                "wall_time_min_per_seed": " ".join(f"{w / 60:.1f}" for _, _, w, _ in runs),
+                "wall_time_min_mean": statistics.fmean(w for _, _, w, *_ in runs) / 60,
+                "wall_time_min_per_seed": " ".join(f"{w / 60:.1f}" for _, _, w, *_ in runs),
                 "test_success_mean": statistics.fmean(tests) if tests else None,
                 "test_success_per_seed": " ".join(f"{t:.3f}" for t in tests),
+                "open8_arrived": " ".join(
+                    f"{sum(math.isfinite(r) for r in o)}/{len(o)}" for o in opens
+                ),
+                "open8_median_ratio": " ".join(f"{statistics.median(o):.2f}" for o in opens),
             }
         )
     return table

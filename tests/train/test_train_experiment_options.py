@@ -460,14 +460,15 @@ def test_the_fast_experiment_grid_changes_one_field_of_fast_per_row():
 
 def test_experiment_summary_intervals_and_paired_difference_from_baseline():
     tool = _experiments_tool()
+    inf = float("inf")
     finals = {
-        ("sgd", "causal"): [(1, 0.90, 600.0, 0.91), (0, 0.80, 660.0, None)],
+        ("sgd", "causal"): [(1, 0.90, 600.0, 0.91, None), (0, 0.80, 660.0, None, None)],
         ("baseline", "causal"): [
-            (0, 0.95, 540.0, 0.96),
-            (1, 0.97, 600.0, 0.98),
-            (2, 0.99, 480.0, 0.97),
+            (0, 0.95, 540.0, 0.96, [1.0, 1.25, 1.5]),
+            (1, 0.97, 600.0, 0.98, [inf, inf, 2.0]),
+            (2, 0.99, 480.0, 0.97, [1.0, 1.0, inf]),
         ],
-        ("baseline", "noncausal"): [(0, 0.93, 420.0, None)],
+        ("baseline", "noncausal"): [(0, 0.93, 420.0, None, None)],
     }
     rows = tool.summarize(finals, ["baseline", "sgd"])
     assert [(r["preset"], r["state"]) for r in rows] == [
@@ -483,11 +484,29 @@ def test_experiment_summary_intervals_and_paired_difference_from_baseline():
     assert base["val_minus_baseline"] is None
     assert base["wall_time_min_mean"] == pytest.approx(9.0)
     assert base["test_success_per_seed"] == "0.960 0.980 0.970"
+    assert base["open8_arrived"] == "3/3 1/3 2/3"
+    assert base["open8_median_ratio"] == "1.25 inf 1.00"
     # paired by seed: (0.80 - 0.95 + 0.90 - 0.97) / 2
     assert sgd["val_minus_baseline"] == pytest.approx(-0.11)
     assert sgd["val_success_per_seed"] == "0.800 0.900"
     assert sgd["test_success_mean"] == pytest.approx(0.91)
+    assert sgd["open8_arrived"] == ""
     assert single["val_success_ci95"] == ""  # one seed: no spread over seeds
+
+
+def test_open_space_ratios_of_a_model_are_cached_beside_it(tmp_path):
+    import shutil
+
+    from cdplan.runtime import bundled_model_path
+
+    tool = _experiments_tool()
+    model = tmp_path / "model.onnx"
+    shutil.copy(bundled_model_path("lstm-rl"), model)
+    ratios = tool.open_space_ratios(model)
+    assert len(ratios) == 9
+    assert all(1.0 <= r < 1.5 for r in ratios)  # the bundled planner drives nearly straight
+    assert (tmp_path / "open_space_8m.json").is_file()
+    assert tool.open_space_ratios(model) == ratios
 
 
 def test_mean_curve_averages_the_episodes_every_seed_validated_at():
