@@ -36,7 +36,7 @@ import statistics
 import sys
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SPEC = ROOT / "examples" / "sweeps" / "train_experiments.toml"
@@ -87,7 +87,7 @@ def collect(spec) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     import json
 
     curves: list[dict[str, Any]] = []
-    finals: dict[tuple[str, str], list[tuple]] = defaultdict(list)
+    finals: dict[tuple[str, str], list[Final]] = defaultdict(list)
     for cell in spec.cells:
         run = spec.runs_dir / cell.id
         log = run / "log.csv"
@@ -112,13 +112,14 @@ def collect(spec) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         if not summary.is_file():
             continue  # unfinished: its curve so far is drawn, no final row
         s = json.loads(summary.read_text())
-        test = None
+        test = nav = None
         if (run / "result.json").is_file():
-            test = json.loads((run / "result.json").read_text())["metrics"]["success_rate"]
-            test = test["value"] if isinstance(test, dict) else test
-        val = s["validation"]["success_rate"]
+            metrics = json.loads((run / "result.json").read_text())["metrics"]
+            test, nav = metrics["success_rate"], metrics["nav_time"]
         open8 = open_space_ratios(run / "model.onnx") if (run / "model.onnx").is_file() else None
-        finals[(cell.preset, cell.state)].append((cell.seed, val, s["wall_time_s"], test, open8))
+        finals[(cell.preset, cell.state)].append(
+            Final(cell.seed, s["validation"]["success_rate"], s["wall_time_s"], test, nav, open8)
+        )
     return curves, summarize(finals, [str(p) for p in spec.grid["preset"]])
 
 
@@ -154,17 +155,27 @@ def open_space_ratios(model: Path) -> list[float]:
     return ratios
 
 
-def summarize(
-    finals: dict[tuple[str, str], list[tuple]],
-    presets: list[str],
-) -> list[dict[str, Any]]:
-    """One row per (preset, state) from ``(seed, final val success, wall time s, test success,
-    open-space ratios or None)`` per finished cell: means over seeds with a 95 % t-interval
-    over seeds (:func:`cdplan.eval.stats.seed_interval`; empty with fewer than two seeds),
-    per-seed values, and, when the grid has a ``baseline`` preset, the difference of the
-    validation means from the baseline's of the same state over the seeds both have finished
-    (paired by seed). ``open8_*``: per seed, of :func:`open_space_ratios`' 9 goals, how many
-    were reached and the median time ratio (``inf`` when fewer than half arrived)."""
+class Final(NamedTuple):
+    """What a finished cell gives the summary."""
+
+    seed: int
+    val_success: float
+    wall_time_s: float
+    #: success rate and nav time (s) of the sweep's test evaluation (None: not evaluated)
+    test_success: float | None = None
+    nav_time_s: float | None = None
+    #: :func:`open_space_ratios` of the exported graph (None: not exported)
+    open8: list[float] | None = None
+
+
+def summarize(finals: dict[tuple[str, str], list[Final]], presets: list[str]) -> list[dict]:
+    """One row per (preset, state) from the :class:`Final` of each finished cell: means over
+    seeds with a 95 % t-interval over seeds (:func:`cdplan.eval.stats.seed_interval`; empty
+    with fewer than two seeds), per-seed values, and, when the grid has a ``baseline`` preset,
+    the difference of the validation means from the baseline's of the same state over the
+    seeds both have finished (paired by seed). ``open8_*``: per seed, of
+    :func:`open_space_ratios`' 9 goals, how many were reached and the median time ratio
+    (``inf`` when fewer than half arrived)."""
     from cdplan.eval.stats import seed_interval
 
     def interval(values: list[float]) -> str:
@@ -172,7 +183,7 @@ def summarize(
         return "" if ci is None else f"[{ci[0]:.3f}, {ci[1]:.3f}]"
 
     base = {
-        state: {s: v for s, v, *_ in runs}
+        state: {f.seed: f.val_success for f in runs}
         for (preset, state), runs in finals.items()
         if preset == BASELINE
     }
@@ -181,27 +192,29 @@ def summarize(
     for (preset, state), runs in sorted(
         finals.items(), key=lambda kv: (kv[0][1], order.get(kv[0][0], len(order)), kv[0][0])
     ):
-        runs = sorted(runs)
-        vals = [v for _, v, *_ in runs]
-        tests = [t for _, _, _, t, _ in runs if t is not None]
-        opens = [o for *_, o in runs if o is not None]
+        runs = sorted(runs, key=lambda f: f.seed)
+        vals = [f.val_success for f in runs]
+        tests = [f.test_success for f in runs if f.test_success is not None]
+        navs = [f.nav_time_s for f in runs if f.nav_time_s is not None]
+        opens = [f.open8 for f in runs if f.open8 is not None]
         ref = base.get(state, {})
-        paired = [v - ref[s] for s, v, *_ in runs if s in ref]
+        paired = [f.val_success - ref[f.seed] for f in runs if f.seed in ref]
         table.append(
             {
                 "preset": preset,
                 "state": state,
-                "seeds": " ".join(str(s) for s, *_ in runs),
+                "seeds": " ".join(str(f.seed) for f in runs),
                 "val_success_mean": statistics.fmean(vals),
                 "val_success_ci95": interval(vals),
                 "val_success_per_seed": " ".join(f"{v:.3f}" for v in vals),
                 "val_minus_baseline": (
                     statistics.fmean(paired) if paired and preset != BASELINE else None
                 ),
-                "wall_time_min_mean": statistics.fmean(w for _, _, w, *_ in runs) / 60,
-                "wall_time_min_per_seed": " ".join(f"{w / 60:.1f}" for _, _, w, *_ in runs),
+                "wall_time_min_mean": statistics.fmean(f.wall_time_s for f in runs) / 60,
+                "wall_time_min_per_seed": " ".join(f"{f.wall_time_s / 60:.1f}" for f in runs),
                 "test_success_mean": statistics.fmean(tests) if tests else None,
                 "test_success_per_seed": " ".join(f"{t:.3f}" for t in tests),
+                "test_nav_time_s_mean": statistics.fmean(navs) if navs else None,
                 "open8_arrived": " ".join(
                     f"{sum(math.isfinite(r) for r in o)}/{len(o)}" for o in opens
                 ),
