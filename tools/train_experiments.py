@@ -112,13 +112,14 @@ def collect(spec) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         if not summary.is_file():
             continue  # unfinished: its curve so far is drawn, no final row
         s = json.loads(summary.read_text())
-        test = nav = None
+        test = nav = reward = None
         if (run / "result.json").is_file():
             metrics = json.loads((run / "result.json").read_text())["metrics"]
-            test, nav = metrics["success_rate"], metrics["nav_time"]
+            test, nav, reward = metrics["success_rate"], metrics["nav_time"], metrics["reward"]
         open8 = open_space_ratios(run / "model.onnx") if (run / "model.onnx").is_file() else None
+        val = s["validation"]["success_rate"]
         finals[(cell.preset, cell.state)].append(
-            Final(cell.seed, s["validation"]["success_rate"], s["wall_time_s"], test, nav, open8)
+            Final(cell.seed, val, s["wall_time_s"], test, nav, reward, open8)
         )
     return curves, summarize(finals, [str(p) for p in spec.grid["preset"]])
 
@@ -164,6 +165,9 @@ class Final(NamedTuple):
     #: success rate and nav time (s) of the sweep's test evaluation (None: not evaluated)
     test_success: float | None = None
     nav_time_s: float | None = None
+    #: the test evaluation's mean discounted return under the paper's reward (whatever reward
+    #: the cell trained with, e.g. a progress term)
+    reward: float | None = None
     #: :func:`open_space_ratios` of the exported graph (None: not exported)
     open8: list[float] | None = None
 
@@ -196,6 +200,7 @@ def summarize(finals: dict[tuple[str, str], list[Final]], presets: list[str]) ->
         vals = [f.val_success for f in runs]
         tests = [f.test_success for f in runs if f.test_success is not None]
         navs = [f.nav_time_s for f in runs if f.nav_time_s is not None]
+        rewards = [f.reward for f in runs if f.reward is not None]
         opens = [f.open8 for f in runs if f.open8 is not None]
         ref = base.get(state, {})
         paired = [f.val_success - ref[f.seed] for f in runs if f.seed in ref]
@@ -215,6 +220,7 @@ def summarize(finals: dict[tuple[str, str], list[Final]], presets: list[str]) ->
                 "test_success_mean": statistics.fmean(tests) if tests else None,
                 "test_success_per_seed": " ".join(f"{t:.3f}" for t in tests),
                 "test_nav_time_s_mean": statistics.fmean(navs) if navs else None,
+                "test_reward_mean": statistics.fmean(rewards) if rewards else None,
                 "open8_arrived": " ".join(
                     f"{sum(math.isfinite(r) for r in o)}/{len(o)}" for o in opens
                 ),

@@ -465,9 +465,9 @@ def test_experiment_summary_intervals_and_paired_difference_from_baseline():
     finals = {
         ("sgd", "causal"): [F(1, 0.90, 600.0, 0.91, 12.0), F(0, 0.80, 660.0)],
         ("baseline", "causal"): [
-            F(0, 0.95, 540.0, 0.96, 11.0, [1.0, 1.25, 1.5]),
-            F(1, 0.97, 600.0, 0.98, 12.0, [inf, inf, 2.0]),
-            F(2, 0.99, 480.0, 0.97, 13.0, [1.0, 1.0, inf]),
+            F(0, 0.95, 540.0, 0.96, 11.0, 0.2, [1.0, 1.25, 1.5]),
+            F(1, 0.97, 600.0, 0.98, 12.0, 0.3, [inf, inf, 2.0]),
+            F(2, 0.99, 480.0, 0.97, 13.0, 0.4, [1.0, 1.0, inf]),
         ],
         ("baseline", "noncausal"): [F(0, 0.93, 420.0)],
     }
@@ -486,6 +486,7 @@ def test_experiment_summary_intervals_and_paired_difference_from_baseline():
     assert base["wall_time_min_mean"] == pytest.approx(9.0)
     assert base["test_success_per_seed"] == "0.960 0.980 0.970"
     assert base["test_nav_time_s_mean"] == pytest.approx(12.0)
+    assert base["test_reward_mean"] == pytest.approx(0.3)
     assert base["open8_arrived"] == "3/3 1/3 2/3"
     assert base["open8_median_ratio"] == "1.25 inf 1.00"
     # paired by seed: (0.80 - 0.95 + 0.90 - 0.97) / 2
