@@ -116,7 +116,10 @@ def collect(spec) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         if (run / "result.json").is_file():
             metrics = json.loads((run / "result.json").read_text())["metrics"]
             test, nav, reward = metrics["success_rate"], metrics["nav_time"], metrics["reward"]
-        open8 = open_space_ratios(run / "model.onnx") if (run / "model.onnx").is_file() else None
+        if (run / "model.onnx").is_file():
+            open8 = open_space_ratios(run / "model.onnx")
+        else:  # e.g. a cell restored from results/ without its graph: the cached numbers
+            open8 = _cached_open_space(run / OPEN_SPACE_CACHE)
         val = s["validation"]["success_rate"]
         finals[(cell.preset, cell.state)].append(
             Final(cell.seed, val, s["wall_time_s"], test, nav, reward, open8)
@@ -126,6 +129,23 @@ def collect(spec) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
 
 #: The preset the other rows are compared with when the grid has it.
 BASELINE = "baseline"
+
+
+#: Beside each cell's model: its :func:`open_space_ratios` and the model's sha256.
+OPEN_SPACE_CACHE = "open_space_8m.json"
+
+
+def _cached_open_space(cache: Path, sha256: str | None = None) -> list[float] | None:
+    """The ratios stored in ``cache`` (None: no file, or stored for a model other than
+    ``sha256`` when one is given)."""
+    import json
+
+    if not cache.is_file():
+        return None
+    data = json.loads(cache.read_text())
+    if sha256 is not None and data.get("model_sha256") != sha256:
+        return None
+    return [math.inf if r is None else r for r in data["ratios"]]
 
 
 def open_space_ratios(model: Path) -> list[float]:
@@ -140,11 +160,10 @@ def open_space_ratios(model: Path) -> list[float]:
     from cdplan.files import atomic_write
 
     sha = hashlib.sha256(model.read_bytes()).hexdigest()
-    cache = model.parent / "open_space_8m.json"
-    if cache.is_file():
-        data = json.loads(cache.read_text())
-        if data.get("model_sha256") == sha:
-            return [math.inf if r is None else r for r in data["ratios"]]
+    cache = model.parent / OPEN_SPACE_CACHE
+    cached = _cached_open_space(cache, sha)
+    if cached is not None:
+        return cached
     loader = importlib.util.spec_from_file_location(
         "outside_arena", ROOT / "tools" / "outside_arena.py"
     )

@@ -510,6 +510,8 @@ def test_open_space_ratios_of_a_model_are_cached_beside_it(tmp_path):
     assert all(1.0 <= r < 1.5 for r in ratios)  # the bundled planner drives nearly straight
     assert (tmp_path / "open_space_8m.json").is_file()
     assert tool.open_space_ratios(model) == ratios
+    model.unlink()  # a cell restored without its graph still has the cached numbers
+    assert tool._cached_open_space(tmp_path / tool.OPEN_SPACE_CACHE) == ratios
 
 
 def test_mean_curve_averages_the_episodes_every_seed_validated_at():
