@@ -152,14 +152,13 @@ def open_space_ratios(model: Path) -> list[float]:
     """The open-space check of ``tools/outside_arena.py`` at 8 m (no obstacles, from rest, 9
     goals): arrival time over the straight-line time per goal, ``inf`` where not arrived.
     Cached beside the model (``open_space_8m.json``, keyed by the model's sha256)."""
-    import hashlib
     import importlib.util
     import json
 
     from cdplan import Planner
-    from cdplan.files import atomic_write
+    from cdplan.files import atomic_write, sha256_file
 
-    sha = hashlib.sha256(model.read_bytes()).hexdigest()
+    sha = sha256_file(model)
     cache = model.parent / OPEN_SPACE_CACHE
     cached = _cached_open_space(cache, sha)
     if cached is not None:
