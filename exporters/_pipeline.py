@@ -18,6 +18,7 @@ from cdplan.files import sha256_file
 from ._onnx import export_onnx
 from ._parity import compare, onnx_runner, verify_parity
 from ._quantize import quantize_int8
+from ._safety import add_safety, check_horizon
 from ._samples import Sample, random_samples, sim_samples
 from ._speed import step_latency_ms
 
@@ -143,6 +144,63 @@ def parity_samples(spec: Any, count: int, *, seed: int = 0) -> list[Sample]:
     return sim_samples(spec, n_sim, seed=seed) + random_samples(spec, count - n_sim, seed=seed + 1)
 
 
+def safety_report(
+    src: str | os.PathLike[str],
+    dst: str | os.PathLike[str],
+    samples: list[Sample],
+    *,
+    horizon_s: float,
+) -> dict[str, Any]:
+    """Write ``src`` with the safety layer to ``dst`` and compare the two on ``samples``:
+    ``max_q_diff`` (must be 0: the layer leaves q alone) and the share of samples whose action
+    the layer changed."""
+    spec = add_safety(src, dst, horizon_s=horizon_s)
+    rows = spec.fixed_obstacles
+    diff = compare(onnx_runner(src), onnx_runner(dst), samples, spec.state, rows=rows)
+    return {
+        "horizon_s": float(horizon_s),
+        "samples": diff.samples,
+        "max_q_diff": diff.max_q_diff,
+        "changed_actions": 1.0 - diff.identical_actions,
+    }
+
+
+def export_safety(
+    source: str | os.PathLike[str],
+    output: str | os.PathLike[str],
+    *,
+    horizon_s: float,
+    samples: int = 1000,
+    seed: int = 0,
+    log: Callable[[str], None] = lambda msg: None,
+) -> dict[str, Any]:
+    """Add the safety layer to an exported planner file ``source`` (no checkpoint needed: how
+    the bundled planners got theirs); the report of :func:`safety_report` plus the file's
+    sha256, size and ``Planner.step`` latency."""
+    from cdplan.runtime import Planner
+
+    check_horizon(horizon_s)
+    if samples < 1:
+        raise ValueError(f"samples: expected >= 1, got {samples}")
+    spec = Planner.load(source).spec
+    log(f"drawing {samples} observations (simulator + random)")
+    obs = parity_samples(spec.state, samples, seed=seed)
+    if spec.fixed_obstacles is not None:
+        obs = [s for s in obs if _fits(s, spec.fixed_obstacles)]
+    log(f"adding the safety layer ({horizon_s:g} s) to {source}")
+    report = safety_report(source, output, obs, horizon_s=horizon_s)
+    median, p99 = step_latency_ms(output, n_obstacles=min(10, spec.fixed_obstacles or 10))
+    return {
+        "output": str(output),
+        "source": str(source),
+        "sha256": sha256_file(output),
+        "bytes": Path(output).stat().st_size,
+        "safety": report,
+        "step_ms_n10": {"median": median, "p99": p99},
+        "ok": report["max_q_diff"] == 0.0,
+    }
+
+
 def _fits(sample: Sample, rows: int) -> bool:
     return sample.obs.n_obstacles <= rows and all(p.n_obstacles <= rows for p in sample.past_obs)
 
@@ -158,9 +216,14 @@ def export_run(
     opset: int = 17,
     obstacle_range: str | float | None = None,
     predictor: str | os.PathLike[str] | None = None,
+    safety_horizon_s: float | None = None,
     log: Callable[[str], None] = lambda msg: None,
 ) -> dict[str, Any]:
     """Export the trained module of ``source`` (run dir or .pt) to ``output`` and verify it.
+
+    ``safety_horizon_s``: add the safety layer (``exporters/_safety.py``) with this horizon
+    (s) after the parity check against torch (which checks the network's graph; the layer
+    only re-picks ``action`` / ``velocity`` from its ``q``, see :func:`safety_report`).
 
     ``obstacle_range``: the graph's obstacle range (spec ``ranges.obstacle_distance_m``): None
     (default) for none, a distance in m, or ``"auto"`` for :func:`training_obstacle_range` of
@@ -195,6 +258,8 @@ def export_run(
         raise ValueError(
             f"obstacle_range: expected None, 'auto' or a distance > 0 m, got {obstacle_range!r}"
         )
+    if safety_horizon_s is not None:
+        check_horizon(safety_horizon_s)
     checkpoint = resolve_checkpoint(source)
     log(f"loading {checkpoint}")
     module = load_decision_module(checkpoint)
@@ -265,6 +330,15 @@ def export_run(
     log("checking parity against torch")
     parity = verify_parity(module, output, obs, rows=fixed_obstacles)
     report["parity"] = parity.to_dict()
+    if safety_horizon_s is not None:
+        log(f"adding the safety layer ({safety_horizon_s:g} s)")
+        plain = output.with_name(output.name + ".plain.tmp")
+        output.replace(plain)
+        try:
+            report["safety"] = safety_report(plain, output, obs, horizon_s=safety_horizon_s)
+        finally:
+            plain.unlink(missing_ok=True)
+        report["sha256"], report["bytes"] = sha256_file(output), output.stat().st_size
     median, p99 = step_latency_ms(output, n_obstacles=min(10, fixed_obstacles or 10))
     report["step_ms_n10"] = {"median": median, "p99": p99}
     if quantize == "int8":

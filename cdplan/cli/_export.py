@@ -17,12 +17,20 @@ DESCRIPTION = (
     "checkpoint.pt) or of a .pt file to one ONNX graph with the versioned cdplan spec "
     "in its metadata; run onnx.checker; check parity against torch on simulator and "
     "random observations; time Planner.step; optionally quantize to int8. Prints the "
-    "report; exits 1 when parity fails. Needs the [train] extra."
+    "report; exits 1 when parity fails. With --safety-horizon S the graph also gets the "
+    "safety layer (the best-q command that keeps clear of every obstacle for S seconds at "
+    "constant velocities; docs/runtime.md, 'Safety layer'); a .onnx source with "
+    "--safety-horizon adds the layer to that file, no checkpoint needed. Needs the [train] "
+    "extra."
 )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("source", metavar="RUN_OR_CHECKPOINT", help="run directory or .pt file")
+    p.add_argument(
+        "source",
+        metavar="RUN_OR_CHECKPOINT",
+        help="run directory or .pt file; or a planner .onnx file (with --safety-horizon only)",
+    )
     p.add_argument("-o", "--output", required=True, help="path of the .onnx file to write")
     p.add_argument(
         "--quantize",
@@ -63,6 +71,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "(docs/reproduction.md, 'The causal question'); 'constant-velocity' forces constant "
         "velocity. Default: the look-ahead the run was trained with (--lookahead-predictor of "
         "cdplan train, kept in model.pt; else constant velocity)",
+    )
+    p.add_argument(
+        "--safety-horizon",
+        type=float,
+        default=None,
+        metavar="S",
+        help="add the safety layer with this horizon in seconds (spec format 6; the bundled "
+        "planners: 1.0): action and velocity become the best-q candidate that keeps clear of "
+        "every obstacle row for S s at constant velocities; q stays the network's. Default: "
+        "no layer (action = argmax q, as the paper)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the parity observations")
     p.add_argument("--opset", type=int, default=17, help="ONNX opset (>= 17, default 17)")
@@ -124,6 +142,12 @@ def _print_report(report: dict[str, Any]) -> None:
             "int8 step, n=10",
             f"median {q['step_ms_n10']['median']:.3f} ms ({q['speedup']:.2f}x float)",
         )
+    if "safety" in report:
+        sr = report["safety"]
+        t.add_row(
+            "safety layer",
+            f"horizon {sr['horizon_s']:g} s; changed {sr['changed_actions']:.4f} of the actions",
+        )
     t.add_row("parity", "[green]OK[/green]" if report["ok"] else "[red]FAILED[/red]")
     Console().print(t)
 
@@ -132,9 +156,55 @@ def _check_args(args: argparse.Namespace) -> None:
     """Every argument error before torch is imported (that alone takes seconds)."""
     check_options(args, minimums={"--samples": 1, "--opset": 17, "--fixed-obstacles": 1})
     args.obstacle_range = _obstacle_range(args.obstacle_range)
+    h = args.safety_horizon
+    if h is not None and not (math.isfinite(h) and h > 0):
+        raise ValueError(f"--safety-horizon: expected a number of seconds > 0, got {h}")
     if not Path(args.source).exists():
         raise ValueError(f"RUN_OR_CHECKPOINT: no such file or directory {args.source!r}")
+    if _is_graph(args):
+        if h is None:
+            raise ValueError(
+                "RUN_OR_CHECKPOINT: a .onnx source is already exported; the only change export "
+                "makes to it is the safety layer (add --safety-horizon S)"
+            )
+        given = [
+            flag
+            for flag, value, default in (
+                ("--quantize", args.quantize, None),
+                ("--fixed-obstacles", args.fixed_obstacles, None),
+                ("--obstacle-range", args.obstacle_range, None),
+                ("--predictor", args.predictor, None),
+                ("--opset", args.opset, 17),
+            )
+            if value != default
+        ]
+        if given:
+            raise ValueError(
+                f"{', '.join(given)}: not with a .onnx source (they are choices of the export "
+                "from a run; only --safety-horizon, --samples, --seed and --json apply)"
+            )
     check_options(args, files=["-o/--output", "--json"])
+
+
+def _is_graph(args: argparse.Namespace) -> bool:
+    return Path(args.source).suffix.lower() == ".onnx"
+
+
+def _print_safety_report(report: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    s = report["safety"]
+    t = Table(title=f"cdplan export: {report['output']}", show_header=False)
+    t.add_row("source", report["source"])
+    t.add_row("safety layer", f"horizon {s['horizon_s']:g} s")
+    t.add_row("sha256", report["sha256"])
+    t.add_row("max |q source - q output|", f"{s['max_q_diff']:.3g}")
+    t.add_row("actions the layer changed", f"{s['changed_actions']:.4f} of {s['samples']}")
+    m = report["step_ms_n10"]
+    t.add_row("Planner.step, n=10, 1 thread", f"median {m['median']:.3f} ms, p99 {m['p99']:.3f} ms")
+    t.add_row("q unchanged", "[green]OK[/green]" if report["ok"] else "[red]FAILED[/red]")
+    Console().print(t)
 
 
 def _obstacle_range(text: str) -> str | float | None:
@@ -169,18 +239,28 @@ def run(args: argparse.Namespace) -> int:
 
         stage("importing torch and the exporter")
 
-        from exporters import export_run
+        from exporters import export_run, export_safety
 
-        options = option_values(args, "quantize", "fixed_obstacles", "samples", "seed", "opset")
-        report = export_run(
-            args.source,
-            args.output,
-            obstacle_range=args.obstacle_range,
-            predictor=args.predictor,
-            log=stage,
-            **options,
-        )
-    _print_report(report)
+        if _is_graph(args):
+            report = export_safety(
+                args.source,
+                args.output,
+                horizon_s=args.safety_horizon,
+                log=stage,
+                **option_values(args, "samples", "seed"),
+            )
+        else:
+            options = option_values(args, "quantize", "fixed_obstacles", "samples", "seed", "opset")
+            report = export_run(
+                args.source,
+                args.output,
+                obstacle_range=args.obstacle_range,
+                predictor=args.predictor,
+                safety_horizon_s=args.safety_horizon,
+                log=stage,
+                **options,
+            )
+    (_print_safety_report if _is_graph(args) else _print_report)(report)
     if args.json:
         atomic_write(args.json, json.dumps(report, indent=2) + "\n")
     return 0 if report["ok"] else 1

@@ -40,6 +40,12 @@ static_geometry      (version 3) how the graph sees walls: ``{"walls": "nearest-
                      the segment (:class:`~cdplan.runtime.WallRows`); versions 1-3: k = 1
 ===================  ============================================================================
 
+Version 6 adds the optional top-level ``safety`` block ``{"rule":
+"constant-velocity-contact", "horizon_s": H}``: the graph's ``action`` and ``velocity`` come
+from a safety layer on top of ``q``, the best-q candidate velocity that keeps clear of every
+obstacle row for ``H`` seconds at constant velocities (``exporters/_safety.py``; docs/runtime.md,
+"Safety layer"). Absent (every file before version 6): ``action`` is the argmax of ``q``.
+
 Version 5 adds the optional ``ranges`` field ``"obstacle_distance_m": R_o`` (m > 0): obstacles
 whose centre and walls whose nearest point is farther than ``R_o`` from the robot are left out
 of the graph's inputs (docs/runtime.md, "Far obstacles"). Absent (every file before version 5):
@@ -67,12 +73,16 @@ nothing is left out.
 * **5**: the ``ranges`` block may hold ``obstacle_distance_m``, the obstacle range of the
   planner (``cdplan export --obstacle-range``; the default export writes none). Interface
   unchanged; a version-4 file has no obstacle range and gives the same commands as before.
+* **6**: the optional ``safety`` block (above). Interface unchanged (same inputs and outputs;
+  ``q`` is still the network's values); a version-5 file has no safety layer and gives the
+  same commands as before.
 
 Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._layout`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import math
@@ -88,8 +98,10 @@ from ._spec import StateSpec
 
 METADATA_KEY = "cdplan.spec"
 FORMAT_NAME = "cdplan.planner"
-FORMAT_VERSION = 5
-KNOWN_FORMAT_VERSIONS = (1, 2, 3, 4, 5)
+FORMAT_VERSION = 6
+KNOWN_FORMAT_VERSIONS = (1, 2, 3, 4, 5, 6)
+#: The safety rules this runtime knows (the ``safety`` block's ``rule``; the graph applies it).
+SAFETY_RULES = ("constant-velocity-contact",)
 #: The wall encodings this runtime knows (the ``static_geometry`` block's ``walls``).
 WALL_ENCODINGS = ("nearest-point-rows",)
 #: The goal distance every arena-trained model saw: CrowdNav's robot starts at (0, -4) with the
@@ -124,6 +136,7 @@ _TOP_LEVEL_KEYS = {
     3: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
     4: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
     5: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
+    6: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry", "safety"},
 }
 #: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
 _ACTION_TOL = 1e-6
@@ -204,6 +217,22 @@ def _static_geometry(block: Any, version: int) -> dict[str, Any]:
     return out
 
 
+def _safety(block: Any) -> float:
+    """``safety_horizon_s`` from a version-6 ``safety`` block."""
+    where = "model spec 'safety'"
+    if not isinstance(block, dict):
+        raise ValueError(f"{where}: expected dict, got {block!r}")
+    unknown = sorted(set(block) - {"rule", "horizon_s"})
+    if unknown:
+        raise ValueError(f"{where}: unknown fields {unknown} (known: rule, horizon_s)")
+    rule = _require(block, "rule", str, where)
+    if rule not in SAFETY_RULES:
+        raise ValueError(
+            f"{where}: field 'rule' expected one of {list(SAFETY_RULES)}, got {rule!r}"
+        )
+    return float(_require(block, "horizon_s", (int, float), where))
+
+
 @dataclass(frozen=True, kw_only=True)
 class ModelSpec:
     """What a planner graph is: backbone, state spec, action set, timing, names, provenance."""
@@ -237,6 +266,8 @@ class ModelSpec:
     wall_points: int = 1
     #: Spacing (m) of a wall's rows along it (used when ``wall_points`` > 1).
     wall_spacing: float = WALL_SPACING
+    #: Horizon (s) of the graph's safety layer; None = no layer (every file before format 6).
+    safety_horizon_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.wall_encoding not in WALL_ENCODINGS:
@@ -282,6 +313,9 @@ class ModelSpec:
             raise ValueError(
                 f"model spec: field 'gamma' expected a number in (0, 1], got {self.gamma}"
             )
+        h = self.safety_horizon_s
+        if h is not None and not (math.isfinite(h) and h > 0):
+            raise ValueError(f"model spec: safety 'horizon_s' expected a number > 0 (s), got {h}")
         k = self.fixed_obstacles
         if k is not None and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
             raise ValueError(
@@ -312,6 +346,10 @@ class ModelSpec:
     @property
     def output_names(self) -> tuple[str, ...]:
         return OUTPUT_NAMES
+
+    def with_safety(self, horizon_s: float) -> ModelSpec:
+        """This spec with a safety layer of ``horizon_s`` seconds."""
+        return dataclasses.replace(self, safety_horizon_s=float(horizon_s))
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -346,6 +384,11 @@ class ModelSpec:
                 "wall_points": self.wall_points,
                 "wall_spacing": self.wall_spacing,
             },
+            **(
+                {}
+                if self.safety_horizon_s is None
+                else {"safety": {"rule": SAFETY_RULES[0], "horizon_s": self.safety_horizon_s}}
+            ),
         }
 
     def to_json(self) -> str:
@@ -392,6 +435,8 @@ class ModelSpec:
         ranges = _ranges(d.get("ranges") if version >= 2 else None, version)
         if version >= 3:
             ranges.update(_static_geometry(_require(d, "static_geometry", dict), version))
+        if version >= 6 and "safety" in d:
+            ranges["safety_horizon_s"] = _safety(d["safety"])
         state = _require(d, "state", dict)
         state_name = _require(state, "name", str, "model spec 'state'")
         spec = StateSpec.from_dict(state)

@@ -186,3 +186,41 @@ def test_cdplan_export_keeps_the_look_ahead_a_run_was_trained_with(tmp_path, cli
     )
     assert cv["ok"] and cv["lookahead"] == {"kind": "constant-velocity"}
     assert trained["sha256"] != cv["sha256"]
+
+
+def test_cdplan_export_adds_the_safety_layer_to_a_run_and_to_a_graph(
+    run_dir, tmp_path, capsys, cli_json
+):
+    out, report_path = tmp_path / "m.onnx", tmp_path / "report.json"
+    argv = ["export", str(run_dir), "-o", str(out), "--samples", "60", "--safety-horizon", "1.5"]
+    report = cli_json([*argv, "--json", str(report_path)], report_path)
+    assert report["ok"] and report["parity"]["mismatches"] == 0  # the network's graph vs torch
+    assert report["safety"]["horizon_s"] == 1.5 and report["safety"]["max_q_diff"] == 0.0
+    assert Planner.load(out).spec.safety_horizon_s == 1.5
+    assert "safety layer" in capsys.readouterr().out
+    # an already exported file, no checkpoint: the bundled planners got theirs this way
+    plain, layered = tmp_path / "plain.onnx", tmp_path / "layered.onnx"
+    assert main(["export", str(run_dir), "-o", str(plain), "--samples", "20"]) == 0
+    argv = ["export", str(plain), "-o", str(layered), "--safety-horizon", "1", "--samples", "40"]
+    report = cli_json([*argv, "--json", str(report_path)], report_path)
+    assert report["ok"] and report["safety"]["samples"] == 40
+    assert 0.0 <= report["safety"]["changed_actions"] <= 1.0
+    assert Planner.load(layered).spec.safety_horizon_s == 1.0
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        ([], "a .onnx source is already exported; the only change export makes to it is the "),
+        (["--safety-horizon", "1", "--quantize", "int8"], "--quantize: not with a .onnx source"),
+        (["--safety-horizon", "0"], "--safety-horizon: expected a number of seconds > 0, got 0.0"),
+        (["--safety-horizon", "nan"], "--safety-horizon: expected a number of seconds > 0"),
+    ],
+)
+def test_cdplan_export_safety_errors(tmp_path, capsys, extra, message):
+    from cdplan.runtime import bundled_model_path
+
+    argv = ["export", str(bundled_model_path("lstm-rl")), "-o", str(tmp_path / "x.onnx"), *extra]
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x.onnx").exists()
