@@ -20,20 +20,24 @@ sees walls exactly as the graph does: as ``static_geometry.wall_points`` points 
 The layer is a torch module (:class:`SafetyLayer`, the rule's one implementation) traced into a
 small ONNX graph and spliced onto a planner graph (:func:`add_safety_layer`): inputs ``robot``,
 ``obstacles``, ``obstacle_mask`` and the planner's ``q``; outputs ``action`` and ``velocity``,
-which replace the planner's. The spec records ``safety.horizon_s`` (format 6). It works on any
+which replace the planner's. The spec records ``safety.horizon_s`` (format 6), and its
+provenance the source file's sha256 (``provenance.safety_layer.source_sha256``). It works on any
 planner file, so already-exported planners (the bundled ones) get it without their checkpoints
 (``cdplan export MODEL.onnx --safety-horizon S``).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import io
 import math
 import os
 import warnings
 from typing import Any
 
-from cdplan.files import atomic_write
+from cdplan import __version__
+from cdplan.files import atomic_write, sha256_file
 from cdplan.runtime import (
     METADATA_KEY,
     OBSTACLE_POS,
@@ -164,7 +168,7 @@ def _opset(model: Any) -> int:
     return next(int(o.version) for o in model.opset_import if o.domain in ("", "ai.onnx"))
 
 
-def add_safety_layer(model: Any, horizon_s: float) -> Any:
+def add_safety_layer(model: Any, horizon_s: float, *, source_sha256: str | None = None) -> Any:
     """A copy of the planner ``model`` (``onnx.ModelProto`` with a cdplan spec) whose ``action``
     and ``velocity`` come from the safety layer with ``horizon_s`` (s); spec format 6 with
     ``safety.horizon_s``. ``ValueError`` if the model has a safety layer already or is not a
@@ -215,7 +219,14 @@ def add_safety_layer(model: Any, horizon_s: float) -> Any:
     g.node.extend(layer.graph.node)
     g.initializer.extend(layer.graph.initializer)
     g.output.extend(o for o in layer.graph.output)
-    spec = spec.with_safety(horizon)
+    source_sha = source_sha256 or hashlib.sha256(model.SerializeToString()).hexdigest()
+    spec = dataclasses.replace(
+        spec.with_safety(horizon),
+        provenance={
+            **spec.provenance,
+            "safety_layer": {"cdplan_version": __version__, "source_sha256": source_sha},
+        },
+    )
     keep = [p for p in out.metadata_props if p.key != METADATA_KEY]
     del out.metadata_props[:]
     out.metadata_props.extend(keep)
@@ -258,6 +269,6 @@ def add_safety(
     the new spec. See :func:`add_safety_layer`."""
     import onnx
 
-    model = add_safety_layer(onnx.load(os.fspath(src)), horizon_s)
+    model = add_safety_layer(onnx.load(os.fspath(src)), horizon_s, source_sha256=sha256_file(src))
     atomic_write(dst, model.SerializeToString())
     return ModelSpec.from_json(next(p.value for p in model.metadata_props if p.key == METADATA_KEY))

@@ -2,11 +2,13 @@
 
 ``tests/runtime/test_runtime_golden.py`` replays these ticks through ``Planner.step`` (reset at
 each episode start) and requires the same action and velocity on every tick and q within 1e-5,
-so a refactor of the runtime cannot silently change a decision of a shipped model. Two
+so a refactor of the runtime cannot silently change a decision of a shipped model. Three
 fixtures exist:
 
-* ``tests/runtime/data/golden_bundled.npz``: the bundled planners of today (scenario mix,
-  spec format 4, walls), recorded with ``python tools/record_golden.py``;
+* ``tests/runtime/data/golden_bundled.npz``: the bundled planners of today (scenario mix with
+  the safety layer, spec format 6, walls), recorded with ``python tools/record_golden.py``;
+* ``tests/runtime/data/mix3/golden.npz``: the same planners before the safety layer
+  (``tests/runtime/data/mix3/*.onnx``), recorded the same way when they were bundled;
 * ``tests/runtime/data/arena/golden.npz``: the previously bundled arena planners
   (``tests/runtime/data/arena/*.onnx``, circle-crossing only), recorded once before the
   runtime's input packing was rewritten; it has no wall keys.

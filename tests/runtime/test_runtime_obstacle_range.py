@@ -79,7 +79,8 @@ def test_format_5_records_the_obstacle_range_and_format_4_may_not():
     with pytest.raises(
         ValueError, match=re.escape("ranges: unknown fields ['obstacle_distance_m']")
     ):
-        ModelSpec.from_dict({**d, "format_version": 4})
+        v4 = {k: v for k, v in d.items() if k != "safety"}  # the bundled files' format-6 block
+        ModelSpec.from_dict({**v4, "format_version": 4})
     d["ranges"]["obstacle_distance_m"] = -2.0
     with pytest.raises(
         ValueError,
