@@ -1,0 +1,135 @@
+"""Choose a safety-layer horizon on validation cases: success per world-suite family per horizon.
+
+For each horizon H (0 = the planner as it is), the model gets the safety layer
+(``exporters.add_safety``, docs/runtime.md "Safety layer") and runs the families of the ``world``
+suite on cases of the **validation** split (``split="val"``, case indices from
+:data:`VAL_START` + 1000 x the entry's block, so never a case of the test tables and never a
+validation case the trainer used, which start at 0). Prints one row per horizon (success /
+collision / timeout per family and the mean success) and writes them as JSON::
+
+    python tools/safety_horizon.py --model cd-lstm-rl --json results/benchmark/safety_horizon.json
+
+``--model`` is a planner without a layer (a bundled name, or a path); long routes are left out
+unless ``--entries`` names them (they cost more than all other families together). Needs the
+``[train]`` and ``[sim]`` extras.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+VAL_START = 50_000
+DEFAULT_ENTRIES = (
+    "circle 1-10",
+    "crowd 11-20",
+    "open 1-10",
+    "pillars 1-10",
+    "corridor 1-10",
+    "doorway 1-10",
+)
+
+
+def run_entry(model: str, label: str, cases: int, seed: int) -> dict:
+    """Outcome counts and mean nav time of ``model`` on ``cases`` validation cases of ``label``."""
+    from cdplan.eval.suites import suite_entries
+    from cdplan.runtime import Planner
+    from cdplan.sim import CrowdNavEnv, PlannerPolicy, make_cases, run_episode
+
+    (entry,) = [e for e in suite_entries("world") if e.label == label]
+    start = VAL_START + 1000 * entry.block
+    found = make_cases(entry.scenario, cases, entry.obstacles, "val", seed, start=start)
+    env = CrowdNavEnv(scenario=entry.scenario, obstacles=entry.obstacles)
+    policy = PlannerPolicy(Planner.load(model))
+    counts = {"success": 0, "collision": 0, "timeout": 0}
+    nav = []
+    for i, case in enumerate(found):
+        r = run_episode(env, policy, case, case_index=start + i)
+        counts[r.outcome] += 1
+        if r.outcome == "success":
+            nav.append(r.time)
+    env.close()
+    return {
+        "entry": label,
+        "cases": cases,
+        **{k: v / cases for k, v in counts.items()},
+        "nav_time": float(np.mean(nav)) if nav else None,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--model", default="cd-lstm-rl", help="planner without a safety layer")
+    ap.add_argument("--horizons", default="0,0.5,1,1.5,2", help="seconds, comma list (0: none)")
+    ap.add_argument("--cases", type=int, default=100, help="validation cases per family")
+    ap.add_argument("--seed", type=int, default=0, help="case seed (split val)")
+    ap.add_argument("--entries", default=",".join(DEFAULT_ENTRIES), help="world-suite labels")
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes")
+    ap.add_argument("--json", default=None, help="write the rows here")
+    args = ap.parse_args(argv)
+    from cdplan.eval.suites import suite_entries
+    from cdplan.files import atomic_write
+    from cdplan.runtime import Planner
+    from exporters import add_safety
+
+    horizons = [float(x) for x in args.horizons.split(",")]
+    labels = [s.strip() for s in args.entries.split(",")]
+    known = [e.label for e in suite_entries("world")]
+    bad = [x for x in labels if x not in known]
+    if bad or args.cases < 1 or any(h < 0 for h in horizons):
+        msg = f"error: entries {bad} not in {known}, or cases < 1, or a horizon < 0"
+        print(msg, file=sys.stderr)
+        return 2
+    source = str(Planner.load(args.model).source)
+    with tempfile.TemporaryDirectory() as tmp:
+        models = {}
+        for h in horizons:
+            models[h] = source
+            if h > 0:
+                models[h] = str(Path(tmp) / f"h{h:g}.onnx")
+                add_safety(source, models[h], horizon_s=h)
+        jobs = [(h, label) for h in horizons for label in labels]
+        t0 = time.perf_counter()
+        with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+            futures = {
+                job: pool.submit(run_entry, models[job[0]], job[1], args.cases, args.seed)
+                for job in jobs
+            }
+            results = {job: f.result() for job, f in futures.items()}
+    rows = []
+    for h in horizons:
+        fam = [results[(h, label)] for label in labels]
+        rows.append(
+            {
+                "horizon_s": h,
+                "mean_success": float(np.mean([r["success"] for r in fam])),
+                "families": fam,
+            }
+        )
+        cells = " ".join(f"{r['success']:.2f}/{r['collision']:.2f}/{r['timeout']:.2f}" for r in fam)
+        print(f"H={h:<4g} mean success {rows[-1]['mean_success']:.3f}  {cells}", flush=True)
+    print("columns (success/collision/timeout):", ", ".join(labels))
+    if args.json:
+        out = {
+            "model": args.model,
+            "source": source,
+            "split": "val",
+            "seed": args.seed,
+            "case_start": f"{VAL_START} + 1000 x block",
+            "cases": args.cases,
+            "wall_time_s": time.perf_counter() - t0,
+            "rows": rows,
+        }
+        atomic_write(args.json, json.dumps(out, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
