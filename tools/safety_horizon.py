@@ -97,12 +97,17 @@ def main(argv: list[str] | None = None) -> int:
                 add_safety(source, models[h], horizon_s=h)
         jobs = [(h, label) for h in horizons for label in labels]
         t0 = time.perf_counter()
-        with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-            futures = {
-                job: pool.submit(run_entry, models[job[0]], job[1], args.cases, args.seed)
-                for job in jobs
+        if args.jobs <= 1:
+            results = {
+                job: run_entry(models[job[0]], job[1], args.cases, args.seed) for job in jobs
             }
-            results = {job: f.result() for job, f in futures.items()}
+        else:
+            with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+                futures = {
+                    job: pool.submit(run_entry, models[job[0]], job[1], args.cases, args.seed)
+                    for job in jobs
+                }
+                results = {job: f.result() for job, f in futures.items()}
     rows = []
     for h in horizons:
         fam = [results[(h, label)] for label in labels]
