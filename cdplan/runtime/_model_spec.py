@@ -199,14 +199,8 @@ def _static_geometry(block: Any, version: int) -> dict[str, Any]:
     """``ModelSpec`` keyword arguments from a version-3 or -4 ``static_geometry`` block."""
     where = "model spec 'static_geometry'"
     known = ["walls", "wall_radius"] + (["wall_points", "wall_spacing"] if version >= 4 else [])
-    unknown = sorted(set(block) - set(known))
-    if unknown:
-        raise ValueError(f"{where}: unknown fields {unknown} (known: {', '.join(known)})")
-    encoding = _require(block, "walls", str, where)
-    if encoding not in WALL_ENCODINGS:
-        raise ValueError(
-            f"{where}: field 'walls' expected one of {list(WALL_ENCODINGS)}, got {encoding!r}"
-        )
+    _only_known(block, known, where)
+    encoding = _one_of(block, "walls", WALL_ENCODINGS, where)
     out = {
         "wall_encoding": encoding,
         "wall_radius": float(_require(block, "wall_radius", (int, float), where)),
@@ -222,15 +216,22 @@ def _safety(block: Any) -> float:
     where = "model spec 'safety'"
     if not isinstance(block, dict):
         raise ValueError(f"{where}: expected dict, got {block!r}")
-    unknown = sorted(set(block) - {"rule", "horizon_s"})
-    if unknown:
-        raise ValueError(f"{where}: unknown fields {unknown} (known: rule, horizon_s)")
-    rule = _require(block, "rule", str, where)
-    if rule not in SAFETY_RULES:
-        raise ValueError(
-            f"{where}: field 'rule' expected one of {list(SAFETY_RULES)}, got {rule!r}"
-        )
+    _only_known(block, ["rule", "horizon_s"], where)
+    _one_of(block, "rule", SAFETY_RULES, where)
     return float(_require(block, "horizon_s", (int, float), where))
+
+
+def _only_known(block: dict, known: list[str], where: str) -> None:
+    unknown = sorted(set(block) - set(known))
+    if unknown:
+        raise ValueError(f"{where}: unknown fields {unknown} (known: {', '.join(known)})")
+
+
+def _one_of(block: dict, key: str, choices: tuple[str, ...], where: str) -> str:
+    value = _require(block, key, str, where)
+    if value not in choices:
+        raise ValueError(f"{where}: field {key!r} expected one of {list(choices)}, got {value!r}")
+    return value
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,6 @@ from cdplan.runtime import (
     ModelSpec,
     Observation,
     Planner,
-    bundled_model_path,
     unit_action_set,
 )
 
@@ -28,6 +28,8 @@ from exporters._safety import _layer_graph  # noqa: E402
 
 HORIZON = 1.0
 UNIT = unit_action_set()
+#: The bundled networks without the layer (the bundled files carry one).
+PLAIN = Path(__file__).resolve().parents[1] / "runtime" / "data" / "mix3" / "lstm-rl.onnx"
 
 
 def _scene(rng: np.random.Generator, n: int, spread: float = 2.5) -> tuple[np.ndarray, ...]:
@@ -130,7 +132,7 @@ def test_an_overlapping_row_allows_only_stopping_or_moving_away(layer):
 @pytest.fixture(scope="module")
 def shielded(tmp_path_factory):
     path = tmp_path_factory.mktemp("safety") / "lstm-rl-safety.onnx"
-    spec = add_safety(bundled_model_path("lstm-rl"), path, horizon_s=HORIZON)
+    spec = add_safety(PLAIN, path, horizon_s=HORIZON)
     return path, spec
 
 
@@ -140,7 +142,7 @@ def test_the_spliced_planner_keeps_q_and_records_the_layer(shielded, make_obs):
     d = json.loads(onnx.load(str(path)).metadata_props[-1].value)
     assert d["format_version"] == 6
     assert d["safety"] == {"rule": "constant-velocity-contact", "horizon_s": HORIZON}
-    plain, safe = Planner.load("lstm-rl"), Planner.load(path)
+    plain, safe = Planner.load(PLAIN), Planner.load(path)
     assert plain.spec.safety_horizon_s is None and safe.spec.safety_horizon_s == HORIZON
     assert [i.name for i in onnx.load(str(path)).graph.output] == ["q", "action", "velocity"]
     rng = np.random.default_rng(2)
@@ -155,7 +157,7 @@ def test_the_spliced_planner_keeps_q_and_records_the_layer(shielded, make_obs):
 
 def test_the_spliced_planner_is_the_layer_on_the_planners_q(shielded, layer, make_obs):
     path, _ = shielded
-    plain, safe = Planner.load("lstm-rl"), Planner.load(path)
+    plain, safe = Planner.load(PLAIN), Planner.load(path)
     rng = np.random.default_rng(3)
     for n in (2, 5, 9):
         o = dataclasses.replace(make_obs(rng, n), v_pref=1.0, radius=0.3)
@@ -183,8 +185,8 @@ def test_the_layer_is_refused_twice_on_quantized_files_and_for_bad_horizons(shie
         add_safety(path, tmp_path / "x.onnx", horizon_s=2.0)
     for bad in (0.0, -1.0, float("inf"), float("nan")):
         with pytest.raises(ValueError, match="safety horizon: expected a finite number"):
-            add_safety(bundled_model_path("lstm-rl"), tmp_path / "x.onnx", horizon_s=bad)
-    model = onnx.load(str(bundled_model_path("lstm-rl")))
+            add_safety(PLAIN, tmp_path / "x.onnx", horizon_s=bad)
+    model = onnx.load(str(PLAIN))
     entry = next(p for p in model.metadata_props if p.key == METADATA_KEY)
     d = json.loads(entry.value)
     entry.value = json.dumps({**d, "quantization": "int8-dynamic"})
@@ -194,7 +196,7 @@ def test_the_layer_is_refused_twice_on_quantized_files_and_for_bad_horizons(shie
 
 
 def test_format_6_safety_block_is_checked():
-    d = json.loads(Planner.load("lstm-rl").spec.with_safety(0.5).to_json())
+    d = json.loads(Planner.load(PLAIN).spec.with_safety(0.5).to_json())
     assert ModelSpec.from_dict(d).safety_horizon_s == 0.5
     for block, message in (
         ({"rule": "ttc", "horizon_s": 1.0}, "field 'rule' expected one of"),
