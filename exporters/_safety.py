@@ -50,10 +50,10 @@ from cdplan.runtime import (
     unit_action_set,
 )
 
+from ._onnx import set_spec_metadata
+
 #: Name prefix of the spliced layer's nodes, initializers and intermediate tensors.
 PREFIX = "safety/"
-#: The rule's name in the spec's ``safety`` block.
-RULE = "constant-velocity-contact"
 
 
 def _torch_layer() -> Any:
@@ -227,11 +227,7 @@ def add_safety_layer(model: Any, horizon_s: float, *, source_sha256: str | None 
             "safety_layer": {"cdplan_version": __version__, "source_sha256": source_sha},
         },
     )
-    keep = [p for p in out.metadata_props if p.key != METADATA_KEY]
-    del out.metadata_props[:]
-    out.metadata_props.extend(keep)
-    entry = out.metadata_props.add()
-    entry.key, entry.value = METADATA_KEY, spec.to_json()
+    set_spec_metadata(out, spec)
     out.doc_string = (model.doc_string + f"; safety layer, horizon {horizon:g} s").lstrip("; ")
     onnx.checker.check_model(out, full_check=True)
     return out
