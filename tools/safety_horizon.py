@@ -23,6 +23,7 @@ import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,8 +38,11 @@ DEFAULT_ENTRIES = (
 )
 
 
-def run_entry(model: str, label: str, cases: int, seed: int) -> dict:
-    """Outcome counts and mean nav time of ``model`` on ``cases`` validation cases of ``label``."""
+def run_entry(model: Any, label: str, cases: int, seed: int) -> dict:
+    """Outcome counts and mean nav time of ``model`` on ``cases`` validation cases of ``label``.
+
+    ``model``: a planner name or path (loaded with ``Planner.load``) or a ready policy (a
+    callable ``obs -> velocity``, as ``cdplan.sim.run_episode`` drives; tools/route_probe.py)."""
     from cdplan.eval.suites import suite_entries
     from cdplan.runtime import Planner
     from cdplan.sim import CrowdNavEnv, PlannerPolicy, make_cases, run_episode
@@ -47,7 +51,7 @@ def run_entry(model: str, label: str, cases: int, seed: int) -> dict:
     start = VAL_START + 1000 * entry.block
     found = make_cases(entry.scenario, cases, entry.obstacles, "val", seed, start=start)
     env = CrowdNavEnv(scenario=entry.scenario, obstacles=entry.obstacles)
-    policy = PlannerPolicy(Planner.load(model))
+    policy = model if callable(model) else PlannerPolicy(Planner.load(model))
     counts = {"success": 0, "collision": 0, "timeout": 0}
     nav = []
     for i, case in enumerate(found):
