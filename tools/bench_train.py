@@ -4,6 +4,7 @@ and the SGD cost of one RL episode for the batch layouts and bf16 autocast of th
     python tools/bench_train.py [--repeats 60]
     python tools/bench_train.py --episode-sgd [--repeats 15]   # only the per-episode SGD cost
     python tools/bench_train.py --refresh [--repeats 5]        # only the target refresh
+    python tools/bench_train.py --packing [--repeats 20]       # LSTM packing on vs off
 
 Prints medians (ms) and ratios from one run; numbers from a shared machine are noisy, so
 compare ratios printed by the same run. One torch thread, as the trainer uses.
@@ -45,9 +46,16 @@ def main() -> int:
         help="only a target update's refresh of a full memory: raw next states vs the next "
         "slots' prepared states",
     )
+    ap.add_argument(
+        "--packing",
+        action="store_true",
+        help="only the LSTM's padding steps skipped (lstm_packing) against run, per hot path",
+    )
     args = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)
+    if args.packing:
+        return packing(args.repeats)
     if args.episode_sgd:
         return episode_sgd(args.repeats)
     if args.refresh:
@@ -107,6 +115,81 @@ def main() -> int:
             f"{state:9s} decision forward (81 candidates, 10 obstacles): 8 robots {t_dec:.2f} ms,"
             f" 1 robot {t_one:.2f} ms (batching x{8 * t_one / t_dec:.2f})"
         )
+    return 0
+
+
+def _random_rows(n: int, m: int, lags: int, counts: tuple[int, int], seed: int = 0):
+    """Raw causal states of ``n`` transitions: ``m`` obstacle rows, of which a uniform
+    ``counts[0]..counts[1]`` are real (the same count in every lag, as in an episode)."""
+    import torch
+
+    g = torch.Generator().manual_seed(seed)
+    real = torch.randint(counts[0], counts[1] + 1, (n, 1, 1), generator=g)
+    robot = torch.randn(n, lags, 8, generator=g)
+    robot[..., 6], robot[..., 7] = 1.0, 0.3
+    mask = (torch.arange(m).view(1, 1, m) < real).float().expand(n, lags, m).contiguous()
+    return robot, torch.randn(n, lags, m, 5, generator=g) * 2, mask
+
+
+def packing(repeats: int) -> int:
+    """The LSTM hot paths with the padding steps skipped (``lstm_packing``, the ``fast``
+    preset) against run: the batched decision of 8 robots (81 candidates), one SGD step of
+    100 prepared transitions and a target refresh of 5000 stored states, for the arena's rows
+    (1-10 real of 10) and the scenario mix's (1-20 real of 20, most scenes far fewer: 1-10).
+    Timed interleaved (packed, padded, packed, ...); medians and their ratio."""
+    import torch
+
+    from cdplan.train import DecisionModule
+    from cdplan.train.replay import prepare_raw, prepared_value_input
+
+    layouts = (("arena 1-10 of 10", 10, (1, 10)), ("mix 1-10 of 20", 20, (1, 10)))
+    for state in ("noncausal", "causal"):
+        module = DecisionModule(backbone="lstm-rl", state=state).eval()
+        value, enc = module.value, module.value.encoder
+        n_l, n_a = len(module.spec.state_lags), len(module.spec.action_lags)
+        opt = torch.optim.Adam(value.parameters(), lr=1e-4)
+        for name, m, counts in layouts:
+            robot, obst, mask = _random_rows(8, m, 1, counts)
+            r, o, k = robot[:, 0], obst[:, 0], mask[:, 0]
+            big = _random_rows(5000, m, n_l, counts, seed=1)
+            raw = {"robot": big[0], "obstacles": big[1], "mask": big[2]}
+            raw["actions"] = torch.randn(5000, n_a, 2)
+            prep = prepare_raw(value, raw)
+            batch = {key: v[:100] for key, v in prep.items()}
+            y = torch.randn(100)
+
+            def decide(r=r, o=o, k=k, module=module):
+                with torch.no_grad():
+                    module(r, o, k)
+
+            def sgd(batch=batch, y=y, value=value, opt=opt):
+                loss = ((value.evaluate(*prepared_value_input(batch)) - y) ** 2).mean()
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                value.reapply_constraints()
+
+            def refresh(prep=prep, value=value):
+                with torch.no_grad():
+                    value.evaluate(*prepared_value_input(prep))
+
+            for label, fn, reps in (
+                ("decision, 8 robots", decide, repeats),
+                ("SGD step, batch 100", sgd, repeats),
+                ("refresh, 5000 states", refresh, max(3, repeats // 4)),
+            ):
+                times: dict[bool, list[float]] = {True: [], False: []}
+                for _ in range(reps):
+                    for packed in (True, False):
+                        enc.packed = packed
+                        times[packed].append(_median_ms(fn, 1))
+                on, off = statistics.median(times[True]), statistics.median(times[False])
+                print(
+                    f"{state:9s} {name:16s} {label:22s} padded {off:8.2f} ms, packed {on:8.2f}"
+                    f" ms (x{off / on:.2f})",
+                    flush=True,
+                )
+            enc.packed = False
     return 0
 
 

@@ -27,6 +27,7 @@ from typing import Any, cast
 import torch
 import torch.nn.functional as F
 from torch import nn
+from torch.nn.utils.rnn import pack_padded_sequence
 
 from .config import BACKBONES as BACKBONES
 from .features import ROBOT_FEATURE_DIM, ROW_FEATURE_DIM
@@ -38,6 +39,10 @@ SARL_MLP2 = (100, 50)
 SARL_ATTENTION = (100, 100, 1)
 #: Frozen input-gate weight of the ``is_pad`` column (see the module docstring).
 PAD_GATE_WEIGHT = -1.0e4
+
+#: With gradients, :meth:`LSTMEncoder.encode` packs only when fewer than this share of the
+#: steps are real rows (measured: slower at 55 % real, arena SGD; faster at 28 %, the mix's).
+PACK_WITH_GRAD_BELOW = 0.4
 
 # Sort keys (sequences are ordered by *decreasing* key; the LSTM sees the last row last).
 _PAD_KEY = 1.0e9
@@ -106,6 +111,8 @@ class LSTMEncoder(nn.Module):
         self.key = key
         self.out_dim = hidden
         self.lstm = nn.LSTM(ROW_FEATURE_DIM + 1, hidden, batch_first=True)
+        #: Skip the padding steps in eager calls (:meth:`encode`); not part of the weights.
+        self.packed = False
         self.reapply_constraints()
 
     @torch.no_grad()
@@ -159,8 +166,43 @@ class LSTMEncoder(nn.Module):
         return torch.cat([ext[..., :ROW_FEATURE_DIM] * m, 1.0 - m], dim=-1)
 
     def encode(self, x: torch.Tensor) -> torch.Tensor:
-        """Prepared input [R, N, 14] -> final LSTM hidden state [R, H]."""
+        """Prepared input [R, N, 14] -> final LSTM hidden state [R, H].
+
+        With :attr:`packed` (the trainer's ``lstm_packing``) and outside tracing, the leading
+        padding steps are skipped: each sequence runs only its real rows (a
+        ``PackedSequence``). A padding step from h = c = 0 leaves h = c = 0 and passes no
+        gradient (module docstring), so this is the same function and the same gradients, with
+        the work of the real rows only; only the float summation order of the kernels differs.
+        Exports trace the padded form (one ONNX ``LSTM`` op).
+        """
+        if self.packed and x.shape[1] > 1 and not torch.jit.is_tracing():
+            return self._encode_packed(x)
         _, (hn, _) = self.lstm(x)
+        return hn[0]
+
+    def _encode_packed(self, x: torch.Tensor) -> torch.Tensor:
+        n = x.shape[1]
+        is_pad = x[:, :, ROW_FEATURE_DIM]
+        pads = is_pad.sum(dim=1).round().long()  # leading padding rows
+        # padding rows must all lead (prepare and OREA's re-sort keep it so); else as padded.
+        # With gradients a packed pass only pays when most steps are padding: its backward is
+        # slower per step than the fused padded one (tools/bench_train.py --packing)
+        real = 1.0 - float(pads.sum()) / pads.numel() / n
+        with_grad = torch.is_grad_enabled() and any(p.requires_grad for p in self.lstm.parameters())
+        if (
+            int(pads.max()) == 0
+            or (with_grad and real > PACK_WITH_GRAD_BELOW)
+            or bool((is_pad[:, 1:] > is_pad[:, :-1]).any())
+        ):
+            _, (hn, _) = self.lstm(x)
+            return hn[0]
+        # real rows first: row j of sequence r is input row pads[r] + j; an all-padding
+        # sequence keeps one padding step (length 1), which leaves h = 0 as it should
+        lengths = (n - pads).clamp(min=1)
+        idx = (torch.arange(n).unsqueeze(0) + pads.unsqueeze(1)).clamp(max=n - 1)
+        shifted = torch.gather(x, 1, idx.unsqueeze(-1).expand(-1, -1, x.shape[2]))
+        seq = pack_padded_sequence(shifted, lengths, batch_first=True, enforce_sorted=False)
+        _, (hn, _) = self.lstm(seq)
         return hn[0]
 
     def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

@@ -34,6 +34,9 @@ ICARL_GROUPS = (3, 6)
 
 #: ``scenario`` value that draws each episode's family and obstacle count from ``scenario_mix``.
 MIX = "mix"
+#: Config fields that change only how fast a run goes, never the function it trains (within
+#: float summation order): a sweep accepts a finished cell made without them (cdplan.sweep).
+SPEED_ONLY_FIELDS = ("lstm_packing",)
 #: One mix entry: (scenario family, weight, fewest obstacles, most obstacles), counts inclusive.
 MixEntry = tuple[str, float, int, int]
 #: The ``mix`` preset's distribution (docs/training.md, "Training on the mix"; weights are
@@ -225,6 +228,13 @@ class TrainConfig:
     )
     autocast_bf16: bool = _f(
         False, "run the SGD forward passes under torch.autocast('cpu', dtype=torch.bfloat16)"
+    )
+    lstm_packing: bool = _f(
+        False,
+        "LSTM backbones: skip the padding steps of every training-time LSTM pass (the same "
+        "function and gradients with the work of the real rows only; the float summation order "
+        "differs, so a run is not bit-identical to one without it); the exported graph is the "
+        "same either way",
     )
     oracle_lookahead: bool = _f(
         False,
@@ -455,8 +465,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Minutes, the default of `cdplan train` (docs/training.md, "The fast preset"): Adam, 12
     # SGD batches per episode instead of 100 (2500 x 12 = 30 000 SGD steps, paper 200 000),
     # epsilon over the same first 800 episodes, timed-out episodes stored and the learning rate
-    # annealed to a tenth. Every deviation from Algorithm 1 is in docs/design-decisions.md,
-    # "The fast preset".
+    # annealed to a tenth, and the LSTM's padding steps skipped (speed only). Every deviation
+    # from Algorithm 1 is in docs/design-decisions.md, "The fast preset".
     "fast": {
         "optimizer": "adam",
         "rl_episodes": 2500,
@@ -465,6 +475,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "timeout_episodes": "store",
         "rl_lr_final": 0.1,
         "checkpoint_every": 500,
+        "lstm_packing": True,
     },
     # Paper section 6.1: N_e = 2000, target update 50, gamma 0.9, lr 0.001, batch 100 x 100.
     # The imitation set is smaller than CrowdNav's 3000 x 50 (see docs/training.md).

@@ -131,6 +131,10 @@ class _Run:
             self.predictor_sha256 = sha256_file(cfg.lookahead_predictor)
         self.module.eval()
         self.value = self.module.value
+        if cfg.lstm_packing and isinstance(self.value.encoder, LSTMEncoder):
+            # skip the LSTM's padding steps in every eager pass: the same function with the
+            # work of the real rows only (docs/training.md, "Speed")
+            self.value.encoder.packed = True
         self.target = copy.deepcopy(self.value)
         self.gen = torch.Generator().manual_seed(cfg.seed)
         spec = self.module.spec

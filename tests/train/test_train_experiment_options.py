@@ -40,6 +40,7 @@ NEW_DEFAULTS = {
     "rl_lr_anneal_episodes": 0,
     "wall_points": 1,
     "wall_spacing": 0.25,
+    "lstm_packing": False,
 }
 #: The presets as they were before the experiment options existed (dumped from ``preset(name)
 #: .to_dict()`` then).
@@ -448,7 +449,8 @@ def test_the_fast_experiment_grid_changes_one_field_of_fast_per_row():
     kw = {"seeds": None, "states": None, "out": None, "jobs": None, "eval_cases": None}
     spec = parse_spec(tool.spec_data(path, **kw))
     assert len(spec.cells) == 9 * 2 * 3
-    fast = preset("fast")
+    # the grid keeps the padded LSTM kernel of its first cells (speed only: see the spec)
+    fast = preset("fast", lstm_packing=False)
     for cell in spec.cells:
         expected = fast.replace(state=cell.state, seed=cell.seed, **FAST_EXPERIMENTS[cell.preset])
         assert cell.config == expected, cell.id
@@ -523,3 +525,15 @@ def test_mean_curve_averages_the_episodes_every_seed_validated_at():
     xs, ys = tool.mean_curve(runs)
     assert xs == pytest.approx([1.5, 3.5])
     assert ys == pytest.approx([0.3, 0.7])
+
+
+# -- LSTM packing (speed only) --------------------------------------------------------------------
+def test_a_packed_smoke_run_trains_and_exports(tmp_path):
+    from cdplan.train import PRESETS
+
+    assert PRESETS["fast"]["lstm_packing"] is True and preset("paper").lstm_packing is False
+    cfg = preset("smoke", lstm_packing=True, rl_episodes=8)
+    train(cfg, tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["config"]["lstm_packing"] is True
+    assert 0.0 <= summary["validation"]["success_rate"] <= 1.0
