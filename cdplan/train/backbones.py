@@ -175,7 +175,9 @@ class LSTMEncoder(nn.Module):
         the work of the real rows only; only the float summation order of the kernels differs.
         Exports trace the padded form (one ONNX ``LSTM`` op).
         """
-        if self.packed and x.shape[1] > 1 and not torch.jit.is_tracing():
+        # torch.jit.is_tracing is public API, missing from torch.jit's __all__
+        tracing = torch.jit.is_tracing()  # pyright: ignore[reportPrivateImportUsage]
+        if self.packed and x.shape[1] > 1 and not tracing:
             return self._encode_packed(x)
         _, (hn, _) = self.lstm(x)
         return hn[0]
