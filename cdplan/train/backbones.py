@@ -177,7 +177,7 @@ class LSTMEncoder(nn.Module):
         """
         # torch.jit.is_tracing is public API, missing from torch.jit's __all__
         tracing = torch.jit.is_tracing()  # pyright: ignore[reportPrivateImportUsage]
-        if self.packed and x.shape[1] > 1 and not tracing:
+        if self.packed and not tracing and x.shape[1] > 1:
             return self._encode_packed(x)
         _, (hn, _) = self.lstm(x)
         return hn[0]
