@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import importlib.util
-import json
 import math
 import sys
 import time
@@ -36,7 +35,7 @@ NODE_SLACK = 1.05
 #: Obstacle rows slower than this (m/s) are static geometry for the route.
 STILL_SPEED = 0.05
 DEFAULT_ENTRIES = ("doorway 1-10", "pillars 1-10")
-_OCTAGON = np.exp(1j * np.arange(8) * (math.pi / 4))
+_OCTAGON = np.stack([np.cos(np.arange(8) * math.pi / 4), np.sin(np.arange(8) * math.pi / 4)], 1)
 
 
 def _point_segment(x: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
@@ -104,8 +103,7 @@ def route(
             nodes += [end + NODE_SLACK * c * (out + n), end + NODE_SLACK * c * (out - n)]
     if circles.shape[0]:
         r = NODE_SLACK * (circles[:, 2] + c) / math.cos(math.pi / 8)  # the octagon clears it
-        ring = np.stack([_OCTAGON.real, _OCTAGON.imag], axis=1)
-        nodes.append((circles[:, None, 0:2] + r[:, None, None] * ring).reshape(-1, 2))
+        nodes.append((circles[:, None, 0:2] + r[:, None, None] * _OCTAGON).reshape(-1, 2))
     pts = np.concatenate([start[None], *nodes, goal[None]])
     keep = _free(pts, pts, walls, circles, c, circles[:, 2] + c)
     keep[0] = keep[-1] = True
@@ -202,7 +200,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None, help="write the rows here")
     args = ap.parse_args(argv)
     from cdplan.eval.suites import suite_entries
-    from cdplan.files import atomic_write
     from cdplan.runtime import Planner
 
     labels = [s.strip() for s in args.entries.split(",")]
@@ -224,20 +221,8 @@ def main(argv: list[str] | None = None) -> int:
             fam.append(tool.run_entry(model, label, args.cases, args.seed))
         name = "no route" if variant is None else f"route, {variant:g} m past the corner"
         rows.append({"variant": name, "extend_m": variant, "families": fam})
-        cells = " ".join(f"{r['success']:.2f}/{r['collision']:.2f}/{r['timeout']:.2f}" for r in fam)
-        print(f"{name:<30} {cells}", flush=True)
-    print("columns (success/collision/timeout):", ", ".join(labels))
-    if args.json:
-        out = {
-            "model": args.model,
-            "split": "val",
-            "seed": args.seed,
-            "cases": args.cases,
-            "margin_m": args.margin,
-            "wall_time_s": time.perf_counter() - t0,
-            "rows": rows,
-        }
-        atomic_write(args.json, json.dumps(out, indent=2) + "\n")
+        print(f"{name:<30} {tool.cells(fam)}", flush=True)
+    tool.finish(args, labels, rows, t0, margin_m=args.margin)
     return 0
 
 

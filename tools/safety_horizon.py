@@ -45,13 +45,13 @@ def run_entry(model: Any, label: str, cases: int, seed: int) -> dict:
     callable ``obs -> velocity``, as ``cdplan.sim.run_episode`` drives; tools/route_probe.py)."""
     from cdplan.eval.suites import suite_entries
     from cdplan.runtime import Planner
-    from cdplan.sim import CrowdNavEnv, PlannerPolicy, make_cases, run_episode
+    from cdplan.sim import CrowdNavEnv, as_policy, make_cases, run_episode
 
     (entry,) = [e for e in suite_entries("world") if e.label == label]
     start = VAL_START + 1000 * entry.block
     found = make_cases(entry.scenario, cases, entry.obstacles, "val", seed, start=start)
     env = CrowdNavEnv(scenario=entry.scenario, obstacles=entry.obstacles)
-    policy = model if callable(model) else PlannerPolicy(Planner.load(model))
+    policy = as_policy(Planner.load(model) if isinstance(model, str | Path) else model)
     counts = {"success": 0, "collision": 0, "timeout": 0}
     nav = []
     for i, case in enumerate(found):
@@ -79,7 +79,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None, help="write the rows here")
     args = ap.parse_args(argv)
     from cdplan.eval.suites import suite_entries
-    from cdplan.files import atomic_write
     from cdplan.runtime import Planner
     from exporters import add_safety
 
@@ -122,13 +121,27 @@ def main(argv: list[str] | None = None) -> int:
                 "families": fam,
             }
         )
-        cells = " ".join(f"{r['success']:.2f}/{r['collision']:.2f}/{r['timeout']:.2f}" for r in fam)
-        print(f"H={h:<4g} mean success {rows[-1]['mean_success']:.3f}  {cells}", flush=True)
+        print(f"H={h:<4g} mean success {rows[-1]['mean_success']:.3f}  {cells(fam)}", flush=True)
+    finish(args, labels, rows, t0, source=source)
+    return 0
+
+
+def cells(families: list[dict]) -> str:
+    """One ``success/collision/timeout`` cell per family of a row."""
+    return " ".join(f"{r['success']:.2f}/{r['collision']:.2f}/{r['timeout']:.2f}" for r in families)
+
+
+def finish(
+    args: argparse.Namespace, labels: list[str], rows: list[dict], t0: float, **meta
+) -> None:
+    """Print the column legend and write ``rows`` with the run's settings to ``args.json``."""
+    from cdplan.files import atomic_write
+
     print("columns (success/collision/timeout):", ", ".join(labels))
     if args.json:
         out = {
             "model": args.model,
-            "source": source,
+            **meta,
             "split": "val",
             "seed": args.seed,
             "case_start": f"{VAL_START} + 1000 x block",
@@ -137,7 +150,6 @@ def main(argv: list[str] | None = None) -> int:
             "rows": rows,
         }
         atomic_write(args.json, json.dumps(out, indent=2) + "\n")
-    return 0
 
 
 if __name__ == "__main__":
