@@ -159,9 +159,9 @@ class RoutedPolicy:
         self.planner.reset()
 
     def __call__(self, obs) -> np.ndarray:
-        from cdplan.runtime import Observation
+        from cdplan.runtime import as_observation
 
-        o = Observation.create(**obs)
+        o = as_observation(obs)
         rows = o.obstacles
         circles = rows[np.hypot(rows[:, 2], rows[:, 3]) < STILL_SPEED][:, [0, 1, 4]]
         path = None
@@ -214,11 +214,9 @@ def main(argv: list[str] | None = None) -> int:
         fam = []
         for label in labels:
             planner = Planner.load(args.model)
-            policy = planner if variant is None else None
             if variant is not None:
-                policy = RoutedPolicy(planner, extend=variant, margin=args.margin)
-            model = args.model if policy is planner else policy
-            fam.append(tool.run_entry(model, label, args.cases, args.seed))
+                planner = RoutedPolicy(planner, extend=variant, margin=args.margin)
+            fam.append(tool.run_entry(planner, label, args.cases, args.seed))
         name = "no route" if variant is None else f"route, {variant:g} m past the corner"
         rows.append({"variant": name, "extend_m": variant, "families": fam})
         print(f"{name:<30} {tool.cells(fam)}", flush=True)

@@ -41,8 +41,9 @@ DEFAULT_ENTRIES = (
 def run_entry(model: Any, label: str, cases: int, seed: int) -> dict:
     """Outcome counts and mean nav time of ``model`` on ``cases`` validation cases of ``label``.
 
-    ``model``: a planner name or path (loaded with ``Planner.load``) or a ready policy (a
-    callable ``obs -> velocity``, as ``cdplan.sim.run_episode`` drives; tools/route_probe.py)."""
+    ``model``: a planner name or path (loaded with ``Planner.load``), a loaded planner, or a
+    policy (a callable ``obs -> velocity``, as ``cdplan.sim.run_episode`` drives;
+    tools/route_probe.py)."""
     from cdplan.eval.suites import suite_entries
     from cdplan.runtime import Planner
     from cdplan.sim import CrowdNavEnv, as_policy, make_cases, run_episode

@@ -78,17 +78,16 @@ def check_done(spec: SweepSpec) -> dict[str, dict[str, Any]]:
     # a training option added after a result was made is absent from its config: that run had
     # the option's default (as TrainConfig.from_dict reads old configs)
     defaults = TrainConfig().to_dict()
-    # options that change only the speed, not the function trained: a result made without
-    # one is a result of the config with it (cdplan.train.config.SPEED_ONLY_FIELDS)
-    speed_only = set(SPEED_ONLY_FIELDS)
     for cell in spec.cells:
         if cell_status(cell.run_dir) != "done":
             continue
         res = read_result(cell.run_dir)
         cfg = cell.config.to_dict()
         stored = res.get("config", {})
+        # options that change only the speed, not the function trained, are not compared: a
+        # result made without one is a result of the config with it
         diff = sorted(
-            k for k in cfg if k not in speed_only and stored.get(k, defaults[k]) != cfg[k]
+            k for k in cfg if k not in SPEED_ONLY_FIELDS and stored.get(k, defaults[k]) != cfg[k]
         )
         diff += sorted(f"eval.{k}" for k in ev if res.get("eval", {}).get(k) != ev[k])
         if diff:

@@ -27,7 +27,7 @@ from typing import Any, cast
 import torch
 import torch.nn.functional as F
 from torch import nn
-from torch.nn.utils.rnn import pack_padded_sequence
+from torch.nn.utils.rnn import PackedSequence, pack_padded_sequence
 
 from .config import BACKBONES as BACKBONES
 from .features import ROBOT_FEATURE_DIM, ROW_FEATURE_DIM
@@ -177,12 +177,13 @@ class LSTMEncoder(nn.Module):
         """
         # torch.jit.is_tracing is public API, missing from torch.jit's __all__
         tracing = torch.jit.is_tracing()  # pyright: ignore[reportPrivateImportUsage]
-        if self.packed and not tracing and x.shape[1] > 1:
-            return self._encode_packed(x)
-        _, (hn, _) = self.lstm(x)
+        seq = self._real_rows(x) if self.packed and not tracing and x.shape[1] > 1 else None
+        _, (hn, _) = self.lstm(x if seq is None else seq)
         return hn[0]
 
-    def _encode_packed(self, x: torch.Tensor) -> torch.Tensor:
+    def _real_rows(self, x: torch.Tensor) -> PackedSequence | None:
+        """``x``'s real rows as a ``PackedSequence``, or None where the padded pass is as fast
+        or the padding does not all lead."""
         n = x.shape[1]
         is_pad = x[:, :, ROW_FEATURE_DIM]
         pads = is_pad.sum(dim=1).round().long()  # leading padding rows
@@ -196,16 +197,13 @@ class LSTMEncoder(nn.Module):
             or (with_grad and real > PACK_WITH_GRAD_BELOW)
             or bool((is_pad[:, 1:] > is_pad[:, :-1]).any())
         ):
-            _, (hn, _) = self.lstm(x)
-            return hn[0]
+            return None
         # real rows first: row j of sequence r is input row pads[r] + j; an all-padding
         # sequence keeps one padding step (length 1), which leaves h = 0 as it should
         lengths = (n - pads).clamp(min=1)
         idx = (torch.arange(n).unsqueeze(0) + pads.unsqueeze(1)).clamp(max=n - 1)
         shifted = torch.gather(x, 1, idx.unsqueeze(-1).expand(-1, -1, x.shape[2]))
-        seq = pack_padded_sequence(shifted, lengths, batch_first=True, enforce_sorted=False)
-        _, (hn, _) = self.lstm(seq)
-        return hn[0]
+        return pack_padded_sequence(shifted, lengths, batch_first=True, enforce_sorted=False)
 
     def forward(self, rows: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """Encodings [R, H] of rows [R, N, 13] with mask [R, N]: ``encode(prepare(rows, mask))``."""
