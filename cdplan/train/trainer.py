@@ -48,7 +48,7 @@ from .checkpoint import (
     model_payload,
     save_torch_atomic,
 )
-from .config import ICARL_GROUPS, TrainConfig
+from .config import ICARL_GROUPS, SPEED_ONLY_FIELDS, TrainConfig
 from .decision import DecisionModule
 from .features import ROW_FEATURE_DIM, RPART_V_PREF
 from .mix import training_cases
@@ -598,7 +598,9 @@ def train(
 
     ``stop_after``: stop right after the checkpoint written at or past this RL episode, as a
     kill would (for time-boxed sessions and the resume test); no model or summary is written
-    then. A resumed run produces the same weights, log and metrics as an unbroken one.
+    then. A resumed run produces the same weights, log and metrics as an unbroken one. Its
+    config must equal the checkpoint's except for ``SPEED_ONLY_FIELDS``, which it may switch
+    (the run then continues with the new value; the same function, other float sums).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -606,9 +608,12 @@ def train(
     saved = None
     if resume and ckpt_path.is_file():
         saved = load_payload(ckpt_path, what="resume")
-        stored = TrainConfig.from_dict(saved["config"])
-        if stored != config:
-            diff = sorted(k for k, v in stored.to_dict().items() if config.to_dict()[k] != v)
+        stored = TrainConfig.from_dict(saved["config"]).to_dict()
+        asked = config.to_dict()
+        # A speed-only field (e.g. lstm_packing, whose fast default changed) may differ: the
+        # resumed run trains the same function, within float summation order.
+        diff = sorted(k for k, v in stored.items() if asked[k] != v and k not in SPEED_ONLY_FIELDS)
+        if diff:
             raise ValueError(
                 f"resume: config differs from the checkpoint's in {diff}; "
                 "resume with the same options"

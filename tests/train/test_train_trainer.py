@@ -12,7 +12,7 @@ from run_files import assert_same_run
 from run_files import log_rows as _rows
 
 from cdplan.train import TrainConfig, extend, load_decision_module, preset, train
-from cdplan.train.trainer import CSV_COLUMNS, discounted_returns
+from cdplan.train.trainer import CHECKPOINT_NAME, CSV_COLUMNS, discounted_returns
 
 
 @pytest.fixture(scope="module")
@@ -63,6 +63,20 @@ def test_resume_after_a_kill_equals_an_unbroken_run(smoke_run, tmp_path):
         train(preset("smoke", seed=1), run, resume=True)
     resumed = train(preset("smoke"), run, resume=True)
     assert_same_run(smoke_run, (run, resumed))
+
+
+def test_resume_may_switch_a_speed_only_field(smoke_run, tmp_path):
+    # a run started before lstm_packing existed (its stored config lacks the key) resumes
+    # under a preset that turns it on, and finishes with the new value recorded
+    run = tmp_path / "killed"
+    assert train(preset("smoke"), run, stop_after=8) == {"stopped_at": 8}
+    ckpt = run / CHECKPOINT_NAME
+    payload = torch.load(ckpt, weights_only=True)
+    del payload["config"]["lstm_packing"]
+    torch.save(payload, ckpt)
+    resumed = train(preset("smoke", lstm_packing=True), run, resume=True)
+    assert resumed["episodes"] == smoke_run[1]["episodes"]
+    assert resumed["config"]["lstm_packing"] is True
 
 
 @pytest.mark.slow
