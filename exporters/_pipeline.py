@@ -18,7 +18,7 @@ from cdplan.files import sha256_file
 from ._onnx import export_onnx
 from ._parity import compare, onnx_runner, verify_parity
 from ._quantize import quantize_int8
-from ._safety import add_safety, check_horizon
+from ._safety import add_safety, check_horizon, check_q_tolerance
 from ._samples import Sample, random_samples, sim_samples
 from ._speed import step_latency_ms
 
@@ -150,15 +150,17 @@ def safety_report(
     samples: list[Sample],
     *,
     horizon_s: float,
+    q_tolerance: float = 0.0,
 ) -> dict[str, Any]:
     """Write ``src`` with the safety layer to ``dst`` and compare the two on ``samples``:
     ``max_q_diff`` (must be 0: the layer leaves q alone) and the share of samples whose action
     the layer changed."""
-    spec = add_safety(src, dst, horizon_s=horizon_s)
+    spec = add_safety(src, dst, horizon_s=horizon_s, q_tolerance=q_tolerance)
     rows = spec.fixed_obstacles
     diff = compare(onnx_runner(src), onnx_runner(dst), samples, spec.state, rows=rows)
     return {
         "horizon_s": float(horizon_s),
+        "q_tolerance": float(q_tolerance),
         "samples": diff.samples,
         "max_q_diff": diff.max_q_diff,
         "changed_actions": 1.0 - diff.identical_actions,
@@ -170,6 +172,7 @@ def export_safety(
     output: str | os.PathLike[str],
     *,
     horizon_s: float,
+    q_tolerance: float = 0.0,
     samples: int = 1000,
     seed: int = 0,
     log: Callable[[str], None] = lambda msg: None,
@@ -180,6 +183,7 @@ def export_safety(
     from cdplan.runtime import Planner
 
     check_horizon(horizon_s)
+    check_q_tolerance(q_tolerance)
     if samples < 1:
         raise ValueError(f"samples: expected >= 1, got {samples}")
     spec = Planner.load(source).spec
@@ -188,7 +192,7 @@ def export_safety(
     if spec.fixed_obstacles is not None:
         obs = [s for s in obs if _fits(s, spec.fixed_obstacles)]
     log(f"adding the safety layer ({horizon_s:g} s) to {source}")
-    report = safety_report(source, output, obs, horizon_s=horizon_s)
+    report = safety_report(source, output, obs, horizon_s=horizon_s, q_tolerance=q_tolerance)
     median, p99 = step_latency_ms(output, n_obstacles=min(10, spec.fixed_obstacles or 10))
     return {
         "output": str(output),
@@ -217,13 +221,15 @@ def export_run(
     obstacle_range: str | float | None = None,
     predictor: str | os.PathLike[str] | None = None,
     safety_horizon_s: float | None = None,
+    safety_q_tolerance: float = 0.0,
     log: Callable[[str], None] = lambda msg: None,
 ) -> dict[str, Any]:
     """Export the trained module of ``source`` (run dir or .pt) to ``output`` and verify it.
 
     ``safety_horizon_s``: add the safety layer (``exporters/_safety.py``) with this horizon
     (s) after the parity check against torch (which checks the network's graph; the layer
-    only re-picks ``action`` / ``velocity`` from its ``q``, see :func:`safety_report`).
+    only re-picks ``action`` / ``velocity`` from its ``q``, see :func:`safety_report`), and
+    with the goal-progress tie-break ``safety_q_tolerance`` (0: none; needs the layer).
 
     ``obstacle_range``: the graph's obstacle range (spec ``ranges.obstacle_distance_m``): None
     (default) for none, a distance in m, or ``"auto"`` for :func:`training_obstacle_range` of
@@ -260,6 +266,10 @@ def export_run(
         )
     if safety_horizon_s is not None:
         check_horizon(safety_horizon_s)
+    if check_q_tolerance(safety_q_tolerance) > 0 and safety_horizon_s is None:
+        raise ValueError(
+            "safety_q_tolerance: the tie-break is part of the safety layer; give a horizon"
+        )
     checkpoint = resolve_checkpoint(source)
     log(f"loading {checkpoint}")
     module = load_decision_module(checkpoint)
@@ -335,7 +345,13 @@ def export_run(
         plain = output.with_name(output.name + ".plain.tmp")
         output.replace(plain)
         try:
-            report["safety"] = safety_report(plain, output, obs, horizon_s=safety_horizon_s)
+            report["safety"] = safety_report(
+                plain,
+                output,
+                obs,
+                horizon_s=safety_horizon_s,
+                q_tolerance=safety_q_tolerance,
+            )
         finally:
             plain.unlink(missing_ok=True)
         report["sha256"], report["bytes"] = sha256_file(output), output.stat().st_size

@@ -9,6 +9,14 @@ candidate velocities, take the best-q one that keeps clear of every obstacle row
 contact comes last (ties: the best q). q stays the network's values; only ``action`` and
 ``velocity`` change.
 
+**Goal-progress tie-break** (``q_tolerance`` eps > 0, spec format 7): among the clear candidates
+whose q is within eps of the best clear q, the layer takes the one with the largest velocity
+component toward the goal (``v_a . (g - p) / |g - p|``; ties: the lower index). The value
+network does not resolve such small differences: in open space the full-speed candidate toward
+the goal lies 0.001-0.007 below the argmax, which then crawls at 0.3-0.5 m/s for the first
+seconds; one tick of delay costs ``V (1 - gamma^(dt v_pref))``, about 0.013 at V = 0.5
+(docs/design-decisions.md, "Goal-progress tie-break").
+
 **Rule** (per robot row b, candidate velocity ``v_a = unit_action_a * v_pref``, obstacle row j
 with position ``p_j``, velocity ``u_j`` and radius ``r_j``, robot at ``p`` with radius ``r``):
 the gap ``d(t) = |p_j + u_j t - p - v_a t| - (r + r_j)``; the pair is *in contact within the
@@ -43,6 +51,7 @@ from cdplan.runtime import (
     OBSTACLE_POS,
     OBSTACLE_RADIUS,
     OBSTACLE_VEL,
+    ROBOT_GOAL,
     ROBOT_POS,
     ROBOT_RADIUS,
     ROBOT_V_PREF,
@@ -66,9 +75,10 @@ def _torch_layer() -> Any:
 
         unit_actions: torch.Tensor
 
-        def __init__(self, horizon_s: float) -> None:
+        def __init__(self, horizon_s: float, q_tolerance: float = 0.0) -> None:
             super().__init__()
             self.horizon_s = float(horizon_s)
+            self.q_tolerance = float(q_tolerance)
             self.register_buffer(
                 "unit_actions", torch.as_tensor(unit_action_set(), dtype=torch.float32)
             )
@@ -106,7 +116,16 @@ def _torch_layer() -> Any:
                 torch.full_like(t_hit, math.inf),
             ).amin(-1)  # [B, A]: first contact time (s), inf when clear
             safe = torch.isinf(first)
-            best_safe = torch.argmax(torch.where(safe, q, torch.full_like(q, -1e9)), dim=1)
+            q_safe = torch.where(safe, q, torch.full_like(q, -1e9))
+            best_safe = torch.argmax(q_safe, dim=1)
+            if self.q_tolerance > 0:  # a Python branch: tolerance 0 leaves the graph as it was
+                to_goal = robot[:, ROBOT_GOAL] - robot[:, ROBOT_POS]  # [B, 2]
+                norm = torch.clamp(torch.linalg.vector_norm(to_goal, dim=1, keepdim=True), 1e-6)
+                progress = (self.unit_actions.unsqueeze(0) * (to_goal / norm).unsqueeze(1)).sum(-1)
+                near = safe & (q_safe >= q_safe.amax(dim=1, keepdim=True) - self.q_tolerance)
+                best_safe = torch.argmax(
+                    torch.where(near, progress, torch.full_like(progress, -1e9)), dim=1
+                )
             # none clear: the latest first contact, ties broken by q (q is ~1e0, times 1e-3)
             latest = torch.argmax(torch.clamp(first, max=self.horizon_s) + 1e-3 * q, dim=1)
             action = torch.where(safe.any(dim=1), best_safe, latest)
@@ -116,10 +135,12 @@ def _torch_layer() -> Any:
     return SafetyLayer
 
 
-def safety_layer(horizon_s: float) -> Any:
-    """The torch :class:`SafetyLayer` for ``horizon_s`` (s, finite, > 0)."""
+def safety_layer(horizon_s: float, q_tolerance: float = 0.0) -> Any:
+    """The torch :class:`SafetyLayer` for ``horizon_s`` (s, finite, > 0) and the tie-break's
+    ``q_tolerance`` (finite, >= 0; 0 = none)."""
     check_horizon(horizon_s)
-    return _torch_layer()(horizon_s)
+    check_q_tolerance(q_tolerance)
+    return _torch_layer()(horizon_s, q_tolerance)
 
 
 def check_horizon(horizon_s: float) -> float:
@@ -132,12 +153,20 @@ def check_horizon(horizon_s: float) -> float:
     return h
 
 
-def _layer_graph(horizon_s: float, opset: int) -> Any:
+def check_q_tolerance(q_tolerance: float) -> float:
+    """``q_tolerance`` as a float; ``ValueError`` unless it is finite and >= 0."""
+    tol = float(q_tolerance)
+    if not (math.isfinite(tol) and tol >= 0):
+        raise ValueError(f"q tolerance: expected a finite number >= 0, got {q_tolerance}")
+    return tol
+
+
+def _layer_graph(horizon_s: float, opset: int, q_tolerance: float = 0.0) -> Any:
     """The layer alone as an ``onnx.ModelProto`` (dynamic batch and obstacle count)."""
     import onnx
     import torch
 
-    layer = safety_layer(horizon_s).eval()
+    layer = safety_layer(horizon_s, q_tolerance).eval()
     args = (torch.zeros(2, 8), torch.zeros(2, 3, 5), torch.ones(2, 3), torch.zeros(2, 81))
     names = ["robot", "obstacles", "obstacle_mask", "q"]
     buf = io.BytesIO()
@@ -168,14 +197,22 @@ def _opset(model: Any) -> int:
     return next(int(o.version) for o in model.opset_import if o.domain in ("", "ai.onnx"))
 
 
-def add_safety_layer(model: Any, horizon_s: float, *, source_sha256: str | None = None) -> Any:
+def add_safety_layer(
+    model: Any,
+    horizon_s: float,
+    *,
+    q_tolerance: float = 0.0,
+    source_sha256: str | None = None,
+) -> Any:
     """A copy of the planner ``model`` (``onnx.ModelProto`` with a cdplan spec) whose ``action``
-    and ``velocity`` come from the safety layer with ``horizon_s`` (s); spec format 6 with
-    ``safety.horizon_s``. ``ValueError`` if the model has a safety layer already or is not a
-    float planner graph (quantized files are refused: add the layer, then quantize)."""
+    and ``velocity`` come from the safety layer with ``horizon_s`` (s) and the goal-progress
+    tie-break's ``q_tolerance`` (0: none); spec ``safety.horizon_s`` (and ``q_tolerance``).
+    ``ValueError`` if the model has a safety layer already or is not a float planner graph
+    (quantized files are refused: add the layer, then quantize)."""
     import onnx
 
     horizon = check_horizon(horizon_s)
+    tolerance = check_q_tolerance(q_tolerance)
     meta = {p.key: p.value for p in model.metadata_props}
     if METADATA_KEY not in meta:
         raise ValueError(f"model: no {METADATA_KEY!r} metadata; not a cdplan planner graph")
@@ -197,7 +234,7 @@ def add_safety_layer(model: Any, horizon_s: float, *, source_sha256: str | None 
     if not {"q", "action", "velocity"} <= outputs:
         raise ValueError(f"model: expected outputs q, action, velocity, got {sorted(outputs)}")
     layer = onnx.compose.add_prefix(
-        _layer_graph(horizon, _opset(model)),
+        _layer_graph(horizon, _opset(model), tolerance),
         PREFIX,
         rename_nodes=True,
         rename_edges=True,
@@ -221,14 +258,15 @@ def add_safety_layer(model: Any, horizon_s: float, *, source_sha256: str | None 
     g.output.extend(o for o in layer.graph.output)
     source_sha = source_sha256 or hashlib.sha256(model.SerializeToString()).hexdigest()
     spec = dataclasses.replace(
-        spec.with_safety(horizon),
+        spec.with_safety(horizon, tolerance),
         provenance={
             **spec.provenance,
             "safety_layer": {"cdplan_version": __version__, "source_sha256": source_sha},
         },
     )
     set_spec_metadata(out, spec)
-    out.doc_string = (model.doc_string + f"; safety layer, horizon {horizon:g} s").lstrip("; ")
+    tie = f", goal-progress tie-break within {tolerance:g} of q" if tolerance > 0 else ""
+    out.doc_string = (model.doc_string + f"; safety layer, horizon {horizon:g} s{tie}").lstrip("; ")
     onnx.checker.check_model(out, full_check=True)
     return out
 
@@ -259,12 +297,21 @@ def _inputs_used(nodes: Any) -> set[str]:
 
 
 def add_safety(
-    src: str | os.PathLike[str], dst: str | os.PathLike[str], *, horizon_s: float
+    src: str | os.PathLike[str],
+    dst: str | os.PathLike[str],
+    *,
+    horizon_s: float,
+    q_tolerance: float = 0.0,
 ) -> ModelSpec:
     """Write ``src`` (a planner .onnx) with the safety layer to ``dst`` (atomically); returns
     the new spec. See :func:`add_safety_layer`."""
     import onnx
 
-    model = add_safety_layer(onnx.load(os.fspath(src)), horizon_s, source_sha256=sha256_file(src))
+    model = add_safety_layer(
+        onnx.load(os.fspath(src)),
+        horizon_s,
+        q_tolerance=q_tolerance,
+        source_sha256=sha256_file(src),
+    )
     atomic_write(dst, model.SerializeToString())
     return ModelSpec.from_json(next(p.value for p in model.metadata_props if p.key == METADATA_KEY))

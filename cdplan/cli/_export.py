@@ -82,6 +82,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "every obstacle row for S s at constant velocities; q stays the network's. Default: "
         "no layer (action = argmax q, as the paper)",
     )
+    p.add_argument(
+        "--q-tolerance",
+        type=float,
+        default=0.0,
+        metavar="EPS",
+        help="with --safety-horizon: the layer's goal-progress tie-break (spec format 7; the "
+        "bundled planners: 0.005). Among the clear candidates whose q is within EPS of the "
+        "best clear q, take the one that moves most toward the goal, so that differences the "
+        "value network does not resolve do not make the robot crawl. Default 0: the best "
+        "clear q (docs/runtime.md, 'Safety layer')",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the parity observations")
     p.add_argument("--opset", type=int, default=17, help="ONNX opset (>= 17, default 17)")
     p.add_argument("--json", metavar="PATH", default=None, help="also write the report as JSON")
@@ -146,7 +157,8 @@ def _print_report(report: dict[str, Any]) -> None:
         sr = report["safety"]
         t.add_row(
             "safety layer",
-            f"horizon {sr['horizon_s']:g} s; changed {sr['changed_actions']:.4f} of the actions",
+            f"horizon {sr['horizon_s']:g} s{_tie(sr)}; changed {sr['changed_actions']:.4f} of "
+            "the actions",
         )
     t.add_row("parity", "[green]OK[/green]" if report["ok"] else "[red]FAILED[/red]")
     Console().print(t)
@@ -159,6 +171,13 @@ def _check_args(args: argparse.Namespace) -> None:
     h = args.safety_horizon
     if h is not None and not (math.isfinite(h) and h > 0):
         raise ValueError(f"--safety-horizon: expected a number of seconds > 0, got {h}")
+    tol = args.q_tolerance
+    if not (math.isfinite(tol) and tol >= 0):
+        raise ValueError(f"--q-tolerance: expected a number >= 0, got {tol}")
+    if tol > 0 and h is None:
+        raise ValueError(
+            "--q-tolerance: the tie-break is part of the safety layer; add --safety-horizon S"
+        )
     if not Path(args.source).exists():
         raise ValueError(f"RUN_OR_CHECKPOINT: no such file or directory {args.source!r}")
     if _is_graph(args):
@@ -181,7 +200,8 @@ def _check_args(args: argparse.Namespace) -> None:
         if given:
             raise ValueError(
                 f"{', '.join(given)}: not with a .onnx source (they are choices of the export "
-                "from a run; only --safety-horizon, --samples, --seed and --json apply)"
+                "from a run; only --safety-horizon, --q-tolerance, --samples, --seed and --json "
+                "apply)"
             )
     check_options(args, files=["-o/--output", "--json"])
 
@@ -197,7 +217,7 @@ def _print_safety_report(report: dict[str, Any]) -> None:
     s = report["safety"]
     t = Table(title=f"cdplan export: {report['output']}", show_header=False)
     t.add_row("source", report["source"])
-    t.add_row("safety layer", f"horizon {s['horizon_s']:g} s")
+    t.add_row("safety layer", f"horizon {s['horizon_s']:g} s{_tie(s)}")
     t.add_row("sha256", report["sha256"])
     t.add_row("max |q source - q output|", f"{s['max_q_diff']:.3g}")
     t.add_row("actions the layer changed", f"{s['changed_actions']:.4f} of {s['samples']}")
@@ -205,6 +225,11 @@ def _print_safety_report(report: dict[str, Any]) -> None:
     t.add_row("Planner.step, n=10, 1 thread", f"median {m['median']:.3f} ms, p99 {m['p99']:.3f} ms")
     t.add_row("q unchanged", "[green]OK[/green]" if report["ok"] else "[red]FAILED[/red]")
     Console().print(t)
+
+
+def _tie(safety: dict[str, Any]) -> str:
+    tol = safety.get("q_tolerance", 0.0)
+    return f", goal-progress tie-break within {tol:g} of q" if tol > 0 else ""
 
 
 def _obstacle_range(text: str) -> str | float | None:
@@ -246,6 +271,7 @@ def run(args: argparse.Namespace) -> int:
                 args.source,
                 args.output,
                 horizon_s=args.safety_horizon,
+                q_tolerance=args.q_tolerance,
                 log=stage,
                 **option_values(args, "samples", "seed"),
             )
@@ -257,6 +283,7 @@ def run(args: argparse.Namespace) -> int:
                 obstacle_range=args.obstacle_range,
                 predictor=args.predictor,
                 safety_horizon_s=args.safety_horizon,
+                safety_q_tolerance=args.q_tolerance,
                 log=stage,
                 **options,
             )

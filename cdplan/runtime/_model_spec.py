@@ -45,6 +45,9 @@ Version 6 adds the optional top-level ``safety`` block ``{"rule":
 from a safety layer on top of ``q``, the best-q candidate velocity that keeps clear of every
 obstacle row for ``H`` seconds at constant velocities (``exporters/_safety.py``; docs/runtime.md,
 "Safety layer"). Absent (every file before version 6): ``action`` is the argmax of ``q``.
+Version 7 lets that block hold ``"q_tolerance": eps`` (>= 0; absent = 0): among the clear
+candidates whose q is within ``eps`` of the best clear q, the layer takes the one with the
+largest velocity component toward the goal (the goal-progress tie-break, docs/runtime.md).
 
 Version 5 adds the optional ``ranges`` field ``"obstacle_distance_m": R_o`` (m > 0): obstacles
 whose centre and walls whose nearest point is farther than ``R_o`` from the robot are left out
@@ -76,6 +79,8 @@ nothing is left out.
 * **6**: the optional ``safety`` block (above). Interface unchanged (same inputs and outputs;
   ``q`` is still the network's values); a version-5 file has no safety layer and gives the
   same commands as before.
+* **7**: the ``safety`` block may hold ``q_tolerance`` (above). Interface unchanged; a
+  version-6 file has tolerance 0 (the best clear q) and gives the same commands as before.
 
 Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._layout`.
 """
@@ -98,8 +103,8 @@ from ._spec import StateSpec
 
 METADATA_KEY = "cdplan.spec"
 FORMAT_NAME = "cdplan.planner"
-FORMAT_VERSION = 6
-KNOWN_FORMAT_VERSIONS = (1, 2, 3, 4, 5, 6)
+FORMAT_VERSION = 7
+KNOWN_FORMAT_VERSIONS = (1, 2, 3, 4, 5, 6, 7)
 #: The safety rules this runtime knows (the ``safety`` block's ``rule``; the graph applies it).
 SAFETY_RULES = ("constant-velocity-contact",)
 #: The wall encodings this runtime knows (the ``static_geometry`` block's ``walls``).
@@ -137,6 +142,7 @@ _TOP_LEVEL_KEYS = {
     4: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
     5: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
     6: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry", "safety"},
+    7: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry", "safety"},
 }
 #: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
 _ACTION_TOL = 1e-6
@@ -211,14 +217,17 @@ def _static_geometry(block: Any, version: int) -> dict[str, Any]:
     return out
 
 
-def _safety(block: Any) -> float:
-    """``safety_horizon_s`` from a version-6 ``safety`` block."""
+def _safety(block: Any, version: int) -> dict[str, float]:
+    """``ModelSpec`` keyword arguments from a version-6 or -7 ``safety`` block."""
     where = "model spec 'safety'"
     if not isinstance(block, dict):
         raise ValueError(f"{where}: expected dict, got {block!r}")
-    _only_known(block, ["rule", "horizon_s"], where)
+    _only_known(block, ["rule", "horizon_s"] + (["q_tolerance"] if version >= 7 else []), where)
     _one_of(block, "rule", SAFETY_RULES, where)
-    return float(_require(block, "horizon_s", (int, float), where))
+    out = {"safety_horizon_s": float(_require(block, "horizon_s", (int, float), where))}
+    if "q_tolerance" in block:
+        out["safety_q_tolerance"] = float(_require(block, "q_tolerance", (int, float), where))
+    return out
 
 
 def _only_known(block: dict, known: list[str], where: str) -> None:
@@ -269,6 +278,9 @@ class ModelSpec:
     wall_spacing: float = WALL_SPACING
     #: Horizon (s) of the graph's safety layer; None = no layer (every file before format 6).
     safety_horizon_s: float | None = None
+    #: The safety layer's goal-progress tie-break: among clear candidates within this much of
+    #: the best clear q, the one most toward the goal; 0 = the best clear q (format 6 files).
+    safety_q_tolerance: float = 0.0
 
     def __post_init__(self) -> None:
         if self.wall_encoding not in WALL_ENCODINGS:
@@ -317,6 +329,12 @@ class ModelSpec:
         h = self.safety_horizon_s
         if h is not None and not (math.isfinite(h) and h > 0):
             raise ValueError(f"model spec: safety 'horizon_s' expected a number > 0 (s), got {h}")
+        tol = self.safety_q_tolerance
+        if not (math.isfinite(tol) and tol >= 0) or (tol > 0 and h is None):
+            raise ValueError(
+                "model spec: safety 'q_tolerance' expected a finite number >= 0 in a safety "
+                f"block, got {tol}"
+            )
         k = self.fixed_obstacles
         if k is not None and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
             raise ValueError(
@@ -348,9 +366,19 @@ class ModelSpec:
     def output_names(self) -> tuple[str, ...]:
         return OUTPUT_NAMES
 
-    def with_safety(self, horizon_s: float) -> ModelSpec:
-        """This spec with a safety layer of ``horizon_s`` seconds."""
-        return dataclasses.replace(self, safety_horizon_s=float(horizon_s))
+    def with_safety(self, horizon_s: float, q_tolerance: float = 0.0) -> ModelSpec:
+        """This spec with a safety layer of ``horizon_s`` seconds (and its tie-break)."""
+        return dataclasses.replace(
+            self, safety_horizon_s=float(horizon_s), safety_q_tolerance=float(q_tolerance)
+        )
+
+    def _safety_block(self) -> dict[str, Any]:
+        if self.safety_horizon_s is None:
+            return {}
+        block: dict[str, Any] = {"rule": SAFETY_RULES[0], "horizon_s": self.safety_horizon_s}
+        if self.safety_q_tolerance > 0:  # written only when set, as format 6 wrote the block
+            block["q_tolerance"] = self.safety_q_tolerance
+        return {"safety": block}
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -385,11 +413,7 @@ class ModelSpec:
                 "wall_points": self.wall_points,
                 "wall_spacing": self.wall_spacing,
             },
-            **(
-                {}
-                if self.safety_horizon_s is None
-                else {"safety": {"rule": SAFETY_RULES[0], "horizon_s": self.safety_horizon_s}}
-            ),
+            **self._safety_block(),
         }
 
     def to_json(self) -> str:
@@ -437,7 +461,7 @@ class ModelSpec:
         if version >= 3:
             ranges.update(_static_geometry(_require(d, "static_geometry", dict), version))
         if version >= 6 and "safety" in d:
-            ranges["safety_horizon_s"] = _safety(d["safety"])
+            ranges.update(_safety(d["safety"], version))
         state = _require(d, "state", dict)
         state_name = _require(state, "name", str, "model spec 'state'")
         spec = StateSpec.from_dict(state)

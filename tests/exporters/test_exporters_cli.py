@@ -202,10 +202,13 @@ def test_cdplan_export_adds_the_safety_layer_to_a_run_and_to_a_graph(
     plain, layered = tmp_path / "plain.onnx", tmp_path / "layered.onnx"
     assert main(["export", str(run_dir), "-o", str(plain), "--samples", "20"]) == 0
     argv = ["export", str(plain), "-o", str(layered), "--safety-horizon", "1", "--samples", "40"]
-    report = cli_json([*argv, "--json", str(report_path)], report_path)
+    report = cli_json([*argv, "--q-tolerance", "0.005", "--json", str(report_path)], report_path)
     assert report["ok"] and report["safety"]["samples"] == 40
+    assert report["safety"]["q_tolerance"] == 0.005
     assert 0.0 <= report["safety"]["changed_actions"] <= 1.0
-    assert Planner.load(layered).spec.safety_horizon_s == 1.0
+    spec = Planner.load(layered).spec
+    assert spec.safety_horizon_s == 1.0 and spec.safety_q_tolerance == 0.005
+    assert "tie-break" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(
@@ -215,6 +218,8 @@ def test_cdplan_export_adds_the_safety_layer_to_a_run_and_to_a_graph(
         (["--safety-horizon", "1", "--quantize", "int8"], "--quantize: not with a .onnx source"),
         (["--safety-horizon", "0"], "--safety-horizon: expected a number of seconds > 0, got 0.0"),
         (["--safety-horizon", "nan"], "--safety-horizon: expected a number of seconds > 0"),
+        (["--q-tolerance", "0.01"], "--q-tolerance: the tie-break is part of the safety layer"),
+        (["--safety-horizon", "1", "--q-tolerance", "-1"], "--q-tolerance: expected a number >= 0"),
     ],
 )
 def test_cdplan_export_safety_errors(tmp_path, capsys, extra, message):

@@ -1,5 +1,5 @@
 """The safety layer (exporters/_safety.py): its rule against a sampled reference, the splice onto
-a planner graph (q untouched, spec format 6) and its refusals."""
+a planner graph (q untouched, spec format 6/7), the goal-progress tie-break and its refusals."""
 
 from __future__ import annotations
 
@@ -90,6 +90,70 @@ def layer():
     return run
 
 
+TOLERANCE = 0.05
+
+
+@pytest.fixture(scope="module")
+def tie_layer():
+    graph = _layer_graph(HORIZON, 17, TOLERANCE)
+    sess = ort.InferenceSession(graph.SerializeToString(), providers=["CPUExecutionProvider"])
+
+    def run(robot, obst, mask, q):
+        feed = {"robot": robot, "obstacles": obst, "obstacle_mask": mask, "q": q}
+        return sess.run(None, {k: v[None] for k, v in feed.items()})
+
+    return run
+
+
+def test_the_tie_break_takes_the_clear_candidate_most_toward_the_goal_near_the_best_q(tie_layer):
+    rng = np.random.default_rng(4)
+    checked = changed = 0
+    for i in range(160):
+        robot, obst, mask, q = _scene(rng, int(rng.integers(0, 9)))
+        robot[4:6] = rng.uniform(-6, 6, 2)  # the goal, robot-centred
+        q = (q * 0.1).astype(np.float32)  # q spread ~0.03: several candidates within tolerance
+        lo, hi = (_first_contact(robot, obst, mask, HORIZON, m) for m in (-1e-3, 1e-3))
+        safe = np.isinf(lo)
+        if not np.array_equal(safe, np.isinf(hi)) or not safe.any():
+            continue  # the clear set is ambiguous, or empty (the fallback: tested above)
+        gap = q - (np.max(q[safe]) - TOLERANCE)
+        if np.any(np.abs(gap[safe]) < 1e-6):
+            continue  # a candidate on the tolerance's edge
+        near = safe & (gap >= 0)
+        g = robot[4:6].astype(np.float64) / np.linalg.norm(robot[4:6])
+        ref = int(np.argmax(np.where(near, UNIT @ g, -np.inf)))
+        action, velocity = tie_layer(robot, obst, mask, q)
+        assert int(action[0]) == ref, f"scene {i}"
+        np.testing.assert_allclose(velocity[0], UNIT[ref] * robot[6], rtol=1e-6, atol=1e-6)
+        checked += 1
+        changed += ref != int(np.argmax(np.where(safe, q, -np.inf)))
+    assert checked >= 100 and changed >= 50  # the tie-break decides in most scenes
+
+
+def test_the_tie_break_never_leaves_the_clear_set_and_zero_tolerance_is_the_plain_layer(
+    layer, tie_layer
+):
+    # full speed toward the goal has the best q but is blocked: the tie-break picks among clear
+    # candidates only, the most goal-ward of those within the tolerance of the best clear q
+    robot = np.array([0, 0, 0, 0, 5, 0, 1.0, 0.3], np.float32)
+    obst = np.array([[1.0, 0.0, 0.0, 0.0, 0.3]], np.float32)  # 1 m ahead, still
+    q = np.zeros(81, np.float32)
+    q[1 + 0 * 5 + 4] = 1.0  # heading 0, full speed: into the obstacle
+    q[1 + 2 * 5 + 4] = 0.5  # heading pi/4, full speed: clear
+    q[1 + 2 * 5 + 2] = 0.5 + 0.9 * TOLERANCE  # the same heading, slower, a little better q
+    action, _ = tie_layer(robot, obst, np.ones(1, np.float32), q)
+    assert int(action[0]) == 1 + 2 * 5 + 4
+    plain, _ = layer(robot, obst, np.ones(1, np.float32), q)
+    assert int(plain[0]) == 1 + 2 * 5 + 2
+    zero = ort.InferenceSession(
+        _layer_graph(HORIZON, 17, 0.0).SerializeToString(), providers=["CPUExecutionProvider"]
+    )
+    assert len(zero.get_inputs()) == 4
+    assert [n.op_type for n in _layer_graph(HORIZON, 17, 0.0).graph.node] == [
+        n.op_type for n in _layer_graph(HORIZON, 17).graph.node
+    ]
+
+
 def test_the_layer_picks_the_best_q_candidate_clear_for_the_horizon(layer):
     rng = np.random.default_rng(0)
     checked = fallback = 0
@@ -140,7 +204,7 @@ def test_the_spliced_planner_keeps_q_and_records_the_layer(shielded, make_obs):
     path, spec = shielded
     assert spec.safety_horizon_s == HORIZON
     d = json.loads(onnx.load(str(path)).metadata_props[-1].value)
-    assert d["format_version"] == 6
+    assert d["format_version"] == 7
     assert d["safety"] == {"rule": "constant-velocity-contact", "horizon_s": HORIZON}
     plain, safe = Planner.load(PLAIN), Planner.load(path)
     assert plain.spec.safety_horizon_s is None and safe.spec.safety_horizon_s == HORIZON
@@ -193,6 +257,45 @@ def test_the_layer_is_refused_twice_on_quantized_files_and_for_bad_horizons(shie
     with pytest.raises(ValueError, match=re.escape("quantized (int8-dynamic)")):
         add_safety_layer(model, 1.0)
     assert not (tmp_path / "x.onnx").exists()
+
+
+def test_the_tie_break_makes_the_planner_drive_an_open_goal_at_full_speed(tmp_path):
+    # the network without it crawls at 0.3-0.5 m/s for the first seconds (9.25 s for 8 m)
+    spec = add_safety(PLAIN, tmp_path / "tie.onnx", horizon_s=HORIZON, q_tolerance=0.005)
+    assert spec.safety_q_tolerance == 0.005
+    d = json.loads(onnx.load(str(tmp_path / "tie.onnx")).metadata_props[-1].value)
+    assert d["format_version"] == 7
+    assert d["safety"] == {
+        "rule": "constant-velocity-contact",
+        "horizon_s": HORIZON,
+        "q_tolerance": 0.005,
+    }
+    planner = Planner.load(tmp_path / "tie.onnx")
+    for heading in (0.3, 2.0, 4.4):
+        pos, vel, t = np.zeros(2), np.zeros(2), 0.0
+        goal = 8.0 * np.array([np.cos(heading), np.sin(heading)])
+        planner.reset()
+        while not (cmd := planner.step({"robot_pos": pos, "robot_vel": vel, "goal": goal})).reached:
+            vel = np.asarray(cmd.velocity)
+            pos, t = pos + vel * planner.spec.dt, t + planner.spec.dt
+            assert t < 20
+        assert t <= 8.3, heading
+
+
+def test_the_tie_break_is_refused_without_a_layer_or_with_a_bad_tolerance(tmp_path):
+    for bad in (-0.1, float("inf"), float("nan")):
+        with pytest.raises(ValueError, match="q tolerance: expected a finite number >= 0"):
+            add_safety(PLAIN, tmp_path / "x.onnx", horizon_s=1.0, q_tolerance=bad)
+    spec = Planner.load(PLAIN).spec
+    with pytest.raises(ValueError, match=re.escape("safety 'q_tolerance' expected a finite")):
+        dataclasses.replace(spec, safety_q_tolerance=0.01)  # no layer
+    d = json.loads(spec.with_safety(1.0, 0.01).to_json())
+    assert ModelSpec.from_dict(d).safety_q_tolerance == 0.01
+    with pytest.raises(ValueError, match=re.escape("unknown fields ['q_tolerance']")):
+        ModelSpec.from_dict({**d, "format_version": 6})
+    with pytest.raises(ValueError, match=re.escape("safety 'q_tolerance' expected a finite")):
+        ModelSpec.from_dict({**d, "safety": {**d["safety"], "q_tolerance": -1}})
+    assert "q_tolerance" not in json.loads(spec.with_safety(1.0).to_json())["safety"]
 
 
 def test_format_6_safety_block_is_checked():
