@@ -1,6 +1,7 @@
 """Choose a safety-layer horizon on validation cases: success per world-suite family per horizon.
 
-For each horizon H (0 = the planner as it is), the model gets the safety layer
+For each horizon H (0 = the planner as it is) and each goal-progress tie-break tolerance
+(``--q-tolerances``; with a layer only), the model gets the safety layer
 (``exporters.add_safety``, docs/runtime.md "Safety layer") and runs the families of the ``world``
 suite on cases of the **validation** split (``split="val"``, case indices from
 :data:`VAL_START` + 1000 x the entry's block, so never a case of the test tables and never a
@@ -8,6 +9,7 @@ validation case the trainer used, which start at 0). Prints one row per horizon 
 collision / timeout per family and the mean success) and writes them as JSON::
 
     python tools/safety_horizon.py --model cd-lstm-rl --json results/benchmark/safety_horizon.json
+    python tools/safety_horizon.py --model NET.onnx --horizons 1,1.5 --q-tolerances 0,0.01
 
 ``--model`` is a planner without a layer (a bundled name, or a path); long routes are left out
 unless ``--entries`` names them (they cost more than all other families together). Needs the
@@ -73,6 +75,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--model", default="cd-lstm-rl", help="planner without a safety layer")
     ap.add_argument("--horizons", default="0,0.5,1,1.5,2", help="seconds, comma list (0: none)")
+    ap.add_argument(
+        "--q-tolerances",
+        default="0",
+        help="goal-progress tie-break tolerances, comma list (0: none; > 0 only with H > 0)",
+    )
     ap.add_argument("--cases", type=int, default=100, help="validation cases per family")
     ap.add_argument("--seed", type=int, default=0, help="case seed (split val)")
     ap.add_argument("--entries", default=",".join(DEFAULT_ENTRIES), help="world-suite labels")
@@ -84,22 +91,25 @@ def main(argv: list[str] | None = None) -> int:
     from exporters import add_safety
 
     horizons = [float(x) for x in args.horizons.split(",")]
+    tolerances = [float(x) for x in args.q_tolerances.split(",")]
     labels = [s.strip() for s in args.entries.split(",")]
     known = [e.label for e in suite_entries("world")]
     bad = [x for x in labels if x not in known]
-    if bad or args.cases < 1 or any(h < 0 for h in horizons):
-        msg = f"error: entries {bad} not in {known}, or cases < 1, or a horizon < 0"
+    if bad or args.cases < 1 or any(h < 0 for h in horizons) or any(t < 0 for t in tolerances):
+        msg = f"error: entries {bad} not in {known}, or cases < 1, or a horizon or tolerance < 0"
         print(msg, file=sys.stderr)
         return 2
+    # (H, tolerance) settings; a tolerance needs the layer, so H = 0 runs once, untied
+    settings = [(h, t) for h in horizons for t in tolerances if h > 0 or t == 0]
     source = str(Planner.load(args.model).source)
     with tempfile.TemporaryDirectory() as tmp:
         models = {}
-        for h in horizons:
-            models[h] = source
+        for h, t in settings:
+            models[(h, t)] = source
             if h > 0:
-                models[h] = str(Path(tmp) / f"h{h:g}.onnx")
-                add_safety(source, models[h], horizon_s=h)
-        jobs = [(h, label) for h in horizons for label in labels]
+                models[(h, t)] = str(Path(tmp) / f"h{h:g}-t{t:g}.onnx")
+                add_safety(source, models[(h, t)], horizon_s=h, q_tolerance=t)
+        jobs = [(setting, label) for setting in settings for label in labels]
         t0 = time.perf_counter()
         if args.jobs <= 1:
             results = {
@@ -113,23 +123,29 @@ def main(argv: list[str] | None = None) -> int:
                 }
                 results = {job: f.result() for job, f in futures.items()}
     rows = []
-    for h in horizons:
-        fam = [results[(h, label)] for label in labels]
+    for h, t in settings:
+        fam = [results[((h, t), label)] for label in labels]
         rows.append(
             {
                 "horizon_s": h,
+                "q_tolerance": t,
                 "mean_success": float(np.mean([r["success"] for r in fam])),
                 "families": fam,
             }
         )
-        print(f"H={h:<4g} mean success {rows[-1]['mean_success']:.3f}  {cells(fam)}", flush=True)
+        mean = rows[-1]["mean_success"]
+        print(f"H={h:<4g} tol={t:<6g} mean success {mean:.3f}  {cells(fam)}", flush=True)
     finish(args, labels, rows, t0, source=source)
     return 0
 
 
 def cells(families: list[dict]) -> str:
-    """One ``success/collision/timeout`` cell per family of a row."""
-    return " ".join(f"{r['success']:.2f}/{r['collision']:.2f}/{r['timeout']:.2f}" for r in families)
+    """One ``success/collision/timeout nav-time`` cell per family of a row."""
+    return "  ".join(
+        f"{r['success']:.2f}/{r['collision']:.2f}/{r['timeout']:.2f} "
+        + (f"{r['nav_time']:.1f}s" if r.get("nav_time") is not None else "-")
+        for r in families
+    )
 
 
 def finish(
@@ -138,7 +154,7 @@ def finish(
     """Print the column legend and write ``rows`` with the run's settings to ``args.json``."""
     from cdplan.files import atomic_write
 
-    print("columns (success/collision/timeout):", ", ".join(labels))
+    print("columns (success/collision/timeout nav time):", ", ".join(labels))
     if args.json:
         out = {
             "model": args.model,

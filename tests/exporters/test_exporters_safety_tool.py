@@ -33,4 +33,9 @@ def test_safety_horizon_rows_per_horizon_on_validation_cases(tmp_path, capsys):
     (fam,) = d["rows"][1]["families"]
     assert fam["entry"] == "circle 1-10" and fam["success"] + fam["collision"] + fam["timeout"] == 1
     assert "mean success" in capsys.readouterr().out
+    argv += ["--q-tolerances", "0,0.01"]  # H = 0 runs once, without a tie-break
+    assert tool.main([*argv, "--cases", "1", "--entries", "open 0", "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert [(r["horizon_s"], r["q_tolerance"]) for r in rows] == [(0, 0), (1, 0), (1, 0.01)]
+    assert rows[2]["families"][0]["success"] == 1.0  # an empty open space: straight there
     assert tool.main(["--entries", "nowhere", "--cases", "1"]) == 2
