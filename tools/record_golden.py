@@ -6,7 +6,10 @@ so a refactor of the runtime cannot silently change a decision of a shipped mode
 fixtures exist:
 
 * ``tests/runtime/data/golden_bundled.npz``: the bundled planners of today (scenario mix with
-  the safety layer, spec format 6, walls), recorded with ``python tools/record_golden.py``;
+  the 1.5 s safety layer and its tie-break, spec format 7, walls), recorded with
+  ``python tools/record_golden.py``;
+* ``tests/runtime/data/mix3-safety1/golden.npz``: the planners bundled before them (the
+  ``mix3`` networks with the 1 s layer, spec format 6), recorded the same way when bundled;
 * ``tests/runtime/data/mix3/golden.npz``: the same planners before the safety layer
   (``tests/runtime/data/mix3/*.onnx``), recorded the same way when they were bundled;
 * ``tests/runtime/data/arena/golden.npz``: the previously bundled arena planners

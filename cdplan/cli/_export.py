@@ -77,8 +77,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="S",
-        help="add the safety layer with this horizon in seconds (spec format 6; the bundled "
-        "planners: 1.0): action and velocity become the best-q candidate that keeps clear of "
+        help="add the safety layer with this horizon in seconds (spec format 6+; the bundled "
+        "planners: 1.5): action and velocity become the best-q candidate that keeps clear of "
         "every obstacle row for S s at constant velocities; q stays the network's. Default: "
         "no layer (action = argmax q, as the paper)",
     )
@@ -88,7 +88,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=0.0,
         metavar="EPS",
         help="with --safety-horizon: the layer's goal-progress tie-break (spec format 7; the "
-        "bundled planners: 0.005). Among the clear candidates whose q is within EPS of the "
+        "bundled planners: 0.01). Among the clear candidates whose q is within EPS of the "
         "best clear q, take the one that moves most toward the goal, so that differences the "
         "value network does not resolve do not make the robot crawl. Default 0: the best "
         "clear q (docs/runtime.md, 'Safety layer')",

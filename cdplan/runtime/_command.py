@@ -16,7 +16,9 @@ class Command:
     ``action``: the index in [0, 81) (0 = stop). ``q``: the 81 action values (float32, read-only)
     when asked for with ``return_q=True``, else ``None``; ``action`` is their argmax, except in a
     graph with a safety layer (``spec.safety_horizon_s``), where it is the best-q action that
-    keeps clear of every obstacle for the horizon (docs/runtime.md, "Safety layer").
+    keeps clear of every obstacle for the horizon, or with a tie-break
+    (``spec.safety_q_tolerance`` > 0) the clear action most toward the goal among those within
+    that tolerance of the best clear q (docs/runtime.md, "Safety layer").
     ``reached``: the robot is within the goal tolerance of the goal
     (:func:`cdplan.runtime.goal_reached`); the command is then the stop action (zero velocity)
     and the graph was not run.

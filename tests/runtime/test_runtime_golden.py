@@ -1,14 +1,17 @@
 """Shipped planners' decisions on recorded simulator ticks are pinned (golden fixtures).
 
-Three fixtures, all written by ``tools/record_golden.py`` (its docstring has the layout):
+Four fixtures, all written by ``tools/record_golden.py`` (its docstring has the layout):
 
-* ``data/golden_bundled.npz``: the bundled planners (scenario mix with the 1 s safety layer,
-  spec format 6): 13 seeded episodes, circle-crossing at 0..10 obstacles and one each of open,
-  pillars, corridor and doorway (walls). Replaying them through ``Planner.step`` (reset at each
-  episode start) must give the same action and velocity on every tick and q within 1e-5.
-* ``data/mix3/golden.npz``: the same planners before the safety layer (spec format 5, the
-  files ``data/mix3/*.onnx``, bundled until session 13), recorded the same way: they must still
-  load by path and decide as recorded.
+* ``data/golden_bundled.npz``: the bundled planners (scenario mix with the 1.5 s safety layer
+  and its goal-progress tie-break, spec format 7): 13 seeded episodes, circle-crossing at 0..10
+  obstacles and one each of open, pillars, corridor and doorway (walls). Replaying them through
+  ``Planner.step`` (reset at each episode start) must give the same action and velocity on
+  every tick and q within 1e-5.
+* ``data/mix3-safety1/golden.npz``: the planners bundled in sessions 13-14 (the ``mix3``
+  networks with the 1 s layer, spec format 6, the files ``data/mix3-safety1/*.onnx``),
+  recorded the same way: they must still load by path and decide as recorded.
+* ``data/mix3/golden.npz``: the same networks before the safety layer (spec format 5, the
+  files ``data/mix3/*.onnx``, bundled until session 13), recorded the same way.
 * ``data/arena/golden.npz``: the previously bundled arena planners, kept as files in
   ``data/arena/`` (spec format 3): they must still load by path and decide as they did when the
   fixture was recorded, before the runtime's input packing was rewritten. That recording
@@ -33,6 +36,7 @@ DATA = Path(__file__).parent / "data"
 BUNDLED_FIXTURE = DATA / "golden_bundled.npz"
 ARENA_FIXTURE = DATA / "arena" / "golden.npz"
 MIX3_FIXTURE = DATA / "mix3" / "golden.npz"
+MIX3_SAFETY1_FIXTURE = DATA / "mix3-safety1" / "golden.npz"
 MODELS = ("cd-lstm-rl", "lstm-rl")
 
 
@@ -72,8 +76,18 @@ def replay(planner: Planner, d: dict[str, np.ndarray], obs: list[Observation]) -
     return np.array(actions), np.array(velocities), np.array(qs)
 
 
+def assert_replays(planner: Planner, model: str, fixture: Path) -> None:
+    """Same action and velocity on every tick of ``fixture`` as recorded for ``model``, and q
+    within 1e-5."""
+    d, obs = golden_ticks(fixture)
+    actions, velocities, qs = replay(planner, d, obs)
+    np.testing.assert_array_equal(actions, d[f"{model}/action"])
+    np.testing.assert_array_equal(velocities, d[f"{model}/velocity"])
+    np.testing.assert_allclose(qs, d[f"{model}/q"], rtol=0, atol=1e-5)
+
+
 def test_fixtures_cover_open_space_crowds_and_walls():
-    for path in (BUNDLED_FIXTURE, ARENA_FIXTURE, MIX3_FIXTURE):
+    for path in (BUNDLED_FIXTURE, ARENA_FIXTURE, MIX3_FIXTURE, MIX3_SAFETY1_FIXTURE):
         d, obs = golden_ticks(path)
         counts = {o.n_obstacles for o in obs}
         assert 0 in counts and 10 in counts and len(obs) >= 300
@@ -100,21 +114,20 @@ def arena(request) -> tuple[str, Planner]:
 def test_files_before_the_safety_layer_load_by_path_and_decide_as_recorded(model):
     planner = Planner.load(DATA / "mix3" / f"{model}.onnx")
     assert planner.spec.safety_horizon_s is None and planner.spec.wall_rows.points == 5
-    d, obs = golden_ticks(MIX3_FIXTURE)
-    actions, velocities, qs = replay(planner, d, obs)
-    np.testing.assert_array_equal(actions, d[f"{model}/action"])
-    np.testing.assert_array_equal(velocities, d[f"{model}/velocity"])
-    np.testing.assert_allclose(qs, d[f"{model}/q"], rtol=0, atol=1e-5)
+    assert_replays(planner, model, MIX3_FIXTURE)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_files_with_the_1s_layer_load_by_path_and_decide_as_recorded(model):
+    planner = Planner.load(DATA / "mix3-safety1" / f"{model}.onnx")
+    assert planner.spec.safety_horizon_s == 1.0 and planner.spec.safety_q_tolerance == 0
+    assert_replays(planner, model, MIX3_SAFETY1_FIXTURE)
 
 
 def test_bundled_step_replays_the_recorded_decisions(bundled):
     model, planner = bundled
-    assert planner.spec.safety_horizon_s == 1.0
-    d, obs = golden_ticks(BUNDLED_FIXTURE)
-    actions, velocities, qs = replay(planner, d, obs)
-    np.testing.assert_array_equal(actions, d[f"{model}/action"])
-    np.testing.assert_array_equal(velocities, d[f"{model}/velocity"])
-    np.testing.assert_allclose(qs, d[f"{model}/q"], rtol=0, atol=1e-5)
+    assert planner.spec.safety_horizon_s == 1.5 and planner.spec.safety_q_tolerance == 0.01
+    assert_replays(planner, model, BUNDLED_FIXTURE)
 
 
 def test_previous_bundled_files_load_by_path_and_decide_as_recorded(arena):
