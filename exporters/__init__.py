@@ -23,6 +23,7 @@ from ._pipeline import training_obstacle_range as training_obstacle_range
 from ._quantize import quantize_int8 as quantize_int8
 from ._safety import add_safety as add_safety
 from ._safety import add_safety_layer as add_safety_layer
+from ._safety import describe_safety_layer as describe_safety_layer
 from ._safety import safety_layer as safety_layer
 from ._samples import Sample as Sample
 from ._samples import pack as pack

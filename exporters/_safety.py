@@ -117,7 +117,6 @@ def _torch_layer() -> Any:
             ).amin(-1)  # [B, A]: first contact time (s), inf when clear
             safe = torch.isinf(first)
             q_safe = torch.where(safe, q, torch.full_like(q, -1e9))
-            best_safe = torch.argmax(q_safe, dim=1)
             if self.q_tolerance > 0:  # a Python branch: tolerance 0 leaves the graph as it was
                 to_goal = robot[:, ROBOT_GOAL] - robot[:, ROBOT_POS]  # [B, 2]
                 norm = torch.clamp(torch.linalg.vector_norm(to_goal, dim=1, keepdim=True), 1e-6)
@@ -126,6 +125,8 @@ def _torch_layer() -> Any:
                 best_safe = torch.argmax(
                     torch.where(near, progress, torch.full_like(progress, -1e9)), dim=1
                 )
+            else:
+                best_safe = torch.argmax(q_safe, dim=1)
             # none clear: the latest first contact, ties broken by q (q is ~1e0, times 1e-3)
             latest = torch.argmax(torch.clamp(first, max=self.horizon_s) + 1e-3 * q, dim=1)
             action = torch.where(safe.any(dim=1), best_safe, latest)
@@ -151,6 +152,12 @@ def check_horizon(horizon_s: float) -> float:
             f"safety horizon: expected a finite number of seconds > 0, got {horizon_s}"
         )
     return h
+
+
+def describe_safety_layer(horizon_s: float, q_tolerance: float = 0.0) -> str:
+    """The layer in words, as reports and the graph's doc string give it."""
+    tie = f", goal-progress tie-break within {q_tolerance:g} of q" if q_tolerance > 0 else ""
+    return f"horizon {horizon_s:g} s{tie}"
 
 
 def check_q_tolerance(q_tolerance: float) -> float:
@@ -265,8 +272,8 @@ def add_safety_layer(
         },
     )
     set_spec_metadata(out, spec)
-    tie = f", goal-progress tie-break within {tolerance:g} of q" if tolerance > 0 else ""
-    out.doc_string = (model.doc_string + f"; safety layer, horizon {horizon:g} s{tie}").lstrip("; ")
+    layer_text = describe_safety_layer(horizon, tolerance)
+    out.doc_string = (model.doc_string + f"; safety layer, {layer_text}").lstrip("; ")
     onnx.checker.check_model(out, full_check=True)
     return out
 

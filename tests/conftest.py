@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -10,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from cdplan.runtime import Observation
+from cdplan.runtime import Observation, Planner
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 
@@ -76,3 +77,30 @@ def cli_json() -> Callable[[Sequence[str], Path], Any]:
     """``cli_json(argv, path)``: run ``cdplan`` with ``argv``, which writes JSON to ``path``;
     check that it exits 0 and return the parsed JSON."""
     return _cli_json
+
+
+def _open_goal_time(
+    planner: Planner,
+    goal: Sequence[float],
+    start: Sequence[float] = (0.0, 0.0),
+    limit_s: float = 30.0,
+) -> float:
+    """Seconds until ``planner`` reports arrival at ``goal`` from rest at ``start`` (m, world
+    frame) with no obstacles, under exact holonomic kinematics (``p += v dt``); inf past
+    ``limit_s``."""
+    dt = planner.spec.dt
+    planner.reset()
+    pos, vel, t, goal_ = np.asarray(start, float), np.zeros(2), 0.0, np.asarray(goal, float)
+    while not (cmd := planner.step({"robot_pos": pos, "robot_vel": vel, "goal": goal_})).reached:
+        vel = np.asarray(cmd.velocity)
+        pos, t = pos + vel * dt, t + dt
+        if t > limit_s:
+            return math.inf
+    return t
+
+
+@pytest.fixture
+def open_goal_time() -> Callable[..., float]:
+    """``open_goal_time(planner, goal, start=(0, 0), limit_s=30)``: the arrival time (s) of an
+    open-space run from rest, inf if not within ``limit_s``."""
+    return _open_goal_time

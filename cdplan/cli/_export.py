@@ -157,8 +157,7 @@ def _print_report(report: dict[str, Any]) -> None:
         sr = report["safety"]
         t.add_row(
             "safety layer",
-            f"horizon {sr['horizon_s']:g} s{_tie(sr)}; changed {sr['changed_actions']:.4f} of "
-            "the actions",
+            f"{_describe(sr)}; changed {sr['changed_actions']:.4f} of the actions",
         )
     t.add_row("parity", "[green]OK[/green]" if report["ok"] else "[red]FAILED[/red]")
     Console().print(t)
@@ -217,7 +216,7 @@ def _print_safety_report(report: dict[str, Any]) -> None:
     s = report["safety"]
     t = Table(title=f"cdplan export: {report['output']}", show_header=False)
     t.add_row("source", report["source"])
-    t.add_row("safety layer", f"horizon {s['horizon_s']:g} s{_tie(s)}")
+    t.add_row("safety layer", _describe(s))
     t.add_row("sha256", report["sha256"])
     t.add_row("max |q source - q output|", f"{s['max_q_diff']:.3g}")
     t.add_row("actions the layer changed", f"{s['changed_actions']:.4f} of {s['samples']}")
@@ -227,9 +226,11 @@ def _print_safety_report(report: dict[str, Any]) -> None:
     Console().print(t)
 
 
-def _tie(safety: dict[str, Any]) -> str:
-    tol = safety.get("q_tolerance", 0.0)
-    return f", goal-progress tie-break within {tol:g} of q" if tol > 0 else ""
+def _describe(safety: dict[str, Any]) -> str:
+    """A report's safety block in words (the exporter is imported by then: see ``run``)."""
+    from exporters import describe_safety_layer
+
+    return describe_safety_layer(safety["horizon_s"], safety.get("q_tolerance", 0.0))
 
 
 def _obstacle_range(text: str) -> str | float | None:

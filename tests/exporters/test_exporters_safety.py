@@ -259,7 +259,7 @@ def test_the_layer_is_refused_twice_on_quantized_files_and_for_bad_horizons(shie
     assert not (tmp_path / "x.onnx").exists()
 
 
-def test_the_tie_break_makes_the_planner_drive_an_open_goal_at_full_speed(tmp_path):
+def test_the_tie_break_makes_the_planner_drive_an_open_goal_at_full_speed(tmp_path, open_goal_time):
     # the network without it crawls at 0.3-0.5 m/s for the first seconds (9.25 s for 8 m)
     spec = add_safety(PLAIN, tmp_path / "tie.onnx", horizon_s=HORIZON, q_tolerance=0.005)
     assert spec.safety_q_tolerance == 0.005
@@ -272,14 +272,8 @@ def test_the_tie_break_makes_the_planner_drive_an_open_goal_at_full_speed(tmp_pa
     }
     planner = Planner.load(tmp_path / "tie.onnx")
     for heading in (0.3, 2.0, 4.4):
-        pos, vel, t = np.zeros(2), np.zeros(2), 0.0
         goal = 8.0 * np.array([np.cos(heading), np.sin(heading)])
-        planner.reset()
-        while not (cmd := planner.step({"robot_pos": pos, "robot_vel": vel, "goal": goal})).reached:
-            vel = np.asarray(cmd.velocity)
-            pos, t = pos + vel * planner.spec.dt, t + planner.spec.dt
-            assert t < 20
-        assert t <= 8.3, heading
+        assert open_goal_time(planner, goal, limit_s=20) <= 8.3, heading
 
 
 def test_the_tie_break_is_refused_without_a_layer_or_with_a_bad_tolerance(tmp_path):

@@ -18,26 +18,14 @@ HEADINGS_RAD = (0.3, 2.0, 4.4)  # none on an action-set direction
 OFFSETS_M = ((0.0, 0.0), (4.5e5, 5.2e6))
 
 
-def arrival_time_s(planner: Planner, start: np.ndarray, goal: np.ndarray) -> float:
-    dt = planner.spec.dt
-    planner.reset()
-    pos, vel, t = start.astype(np.float64), np.zeros(2), 0.0
-    while not (cmd := planner.step({"robot_pos": pos, "robot_vel": vel, "goal": goal})).reached:
-        vel = np.asarray(cmd.velocity)
-        pos, t = pos + vel * dt, t + dt
-        if t > 30.0:
-            return math.inf
-    return t
-
-
 @pytest.mark.parametrize("name", ["cd-lstm-rl", "lstm-rl"])
-def test_an_8m_open_goal_takes_at_most_8_3s_from_every_heading(name):
+def test_an_8m_open_goal_takes_at_most_8_3s_from_every_heading(name, open_goal_time):
     if not bundled_model_path(name).is_file():
         pytest.skip(f"bundled model {name!r} not installed")
     planner = Planner.load(name)
     times = [
-        arrival_time_s(
-            planner, np.asarray(off), np.asarray(off) + 8.0 * np.array([math.cos(h), math.sin(h)])
+        open_goal_time(
+            planner, np.asarray(off) + 8.0 * np.array([math.cos(h), math.sin(h)]), start=off
         )
         for off in OFFSETS_M
         for h in HEADINGS_RAD
