@@ -17,6 +17,13 @@ the goal lies 0.001-0.007 below the argmax, which then crawls at 0.3-0.5 m/s for
 seconds; one tick of delay costs ``V (1 - gamma^(dt v_pref))``, about 0.013 at V = 0.5
 (docs/design-decisions.md, "Goal-progress tie-break").
 
+The tolerance is in units of q (``q_tolerance_unit`` ``"q"``, format 7) or, from format 8, in
+**ticks of delay** (``"ticks"``): ``eps_b = k max(q*_b, 0) (1 - gamma^(dt v_pref_b))``, with
+``q*_b`` the best clear q of robot row b and ``dt``, ``gamma`` the spec's. A fixed eps in q
+units merges more ticks' worth of candidates the farther the goal is, because q shrinks with
+the distance (``gamma^(d / v_pref)``): at V = 0.12 (20 m) eps = 0.01 is about three ticks, so
+the layer drives greedily goal-ward among clear candidates; k ticks means the same everywhere.
+
 **Rule** (per robot row b, candidate velocity ``v_a = unit_action_a * v_pref``, obstacle row j
 with position ``p_j``, velocity ``u_j`` and radius ``r_j``, robot at ``p`` with radius ``r``):
 the gap ``d(t) = |p_j + u_j t - p - v_a t| - (r + r_j)``; the pair is *in contact within the
@@ -51,6 +58,7 @@ from cdplan.runtime import (
     OBSTACLE_POS,
     OBSTACLE_RADIUS,
     OBSTACLE_VEL,
+    Q_TOLERANCE_UNITS,
     ROBOT_GOAL,
     ROBOT_POS,
     ROBOT_RADIUS,
@@ -75,10 +83,15 @@ def _torch_layer() -> Any:
 
         unit_actions: torch.Tensor
 
-        def __init__(self, horizon_s: float, q_tolerance: float = 0.0) -> None:
+        def __init__(
+            self, horizon_s: float, q_tolerance: float, unit: str, dt: float, gamma: float
+        ):
             super().__init__()
             self.horizon_s = float(horizon_s)
             self.q_tolerance = float(q_tolerance)
+            self.q_tolerance_unit = unit  # "q" or "ticks"; built by safety_layer, which checks
+            # ln(gamma) per second of travel at v_pref: one tick's delay costs 1 - exp(dt v ln g)
+            self.log_gamma_dt = float(dt) * math.log(float(gamma))
             self.register_buffer(
                 "unit_actions", torch.as_tensor(unit_action_set(), dtype=torch.float32)
             )
@@ -121,7 +134,13 @@ def _torch_layer() -> Any:
                 to_goal = robot[:, ROBOT_GOAL] - robot[:, ROBOT_POS]  # [B, 2]
                 norm = torch.clamp(torch.linalg.vector_norm(to_goal, dim=1, keepdim=True), 1e-6)
                 progress = (self.unit_actions.unsqueeze(0) * (to_goal / norm).unsqueeze(1)).sum(-1)
-                near = safe & (q_safe >= q_safe.amax(dim=1, keepdim=True) - self.q_tolerance)
+                best_q = q_safe.amax(dim=1, keepdim=True)  # [B, 1]
+                if self.q_tolerance_unit == "ticks":
+                    tick = 1.0 - torch.exp(self.log_gamma_dt * v_pref)  # [B, 1]
+                    eps = self.q_tolerance * torch.clamp(best_q, min=0.0) * tick
+                else:
+                    eps = torch.full_like(best_q, self.q_tolerance)
+                near = safe & (q_safe >= best_q - eps)
                 best_safe = torch.argmax(
                     torch.where(near, progress, torch.full_like(progress, -1e9)), dim=1
                 )
@@ -136,12 +155,21 @@ def _torch_layer() -> Any:
     return SafetyLayer
 
 
-def safety_layer(horizon_s: float, q_tolerance: float = 0.0) -> Any:
+def safety_layer(
+    horizon_s: float,
+    q_tolerance: float = 0.0,
+    *,
+    q_tolerance_unit: str = "q",
+    dt: float = 0.25,
+    gamma: float = 0.9,
+) -> Any:
     """The torch :class:`SafetyLayer` for ``horizon_s`` (s, finite, > 0) and the tie-break's
-    ``q_tolerance`` (finite, >= 0; 0 = none)."""
+    ``q_tolerance`` (finite, >= 0; 0 = none) in ``q_tolerance_unit`` (``"q"`` or ``"ticks"``
+    of delay, which use the planner's tick ``dt`` (s) and discount ``gamma``)."""
     check_horizon(horizon_s)
     check_q_tolerance(q_tolerance)
-    return _torch_layer()(horizon_s, q_tolerance)
+    check_q_tolerance_unit(q_tolerance_unit)
+    return _torch_layer()(horizon_s, q_tolerance, q_tolerance_unit, dt, gamma)
 
 
 def check_horizon(horizon_s: float) -> float:
@@ -154,10 +182,22 @@ def check_horizon(horizon_s: float) -> float:
     return h
 
 
-def describe_safety_layer(horizon_s: float, q_tolerance: float = 0.0) -> str:
+def describe_safety_layer(
+    horizon_s: float, q_tolerance: float = 0.0, q_tolerance_unit: str = "q"
+) -> str:
     """The layer in words, as reports and the graph's doc string give it."""
-    tie = f", goal-progress tie-break within {q_tolerance:g} of q" if q_tolerance > 0 else ""
+    unit = "of q" if q_tolerance_unit == "q" else "ticks of delay"
+    tie = f", goal-progress tie-break within {q_tolerance:g} {unit}" if q_tolerance > 0 else ""
     return f"horizon {horizon_s:g} s{tie}"
+
+
+def check_q_tolerance_unit(unit: str) -> str:
+    """``unit`` if it is a known tie-break tolerance unit; ``ValueError`` otherwise."""
+    if unit not in Q_TOLERANCE_UNITS:
+        raise ValueError(
+            f"q tolerance unit: expected one of {', '.join(Q_TOLERANCE_UNITS)}, got {unit!r}"
+        )
+    return unit
 
 
 def check_q_tolerance(q_tolerance: float) -> float:
@@ -168,12 +208,13 @@ def check_q_tolerance(q_tolerance: float) -> float:
     return tol
 
 
-def _layer_graph(horizon_s: float, opset: int, q_tolerance: float = 0.0) -> Any:
-    """The layer alone as an ``onnx.ModelProto`` (dynamic batch and obstacle count)."""
+def _layer_graph(horizon_s: float, opset: int, q_tolerance: float = 0.0, **unit: Any) -> Any:
+    """The layer alone as an ``onnx.ModelProto`` (dynamic batch and obstacle count); ``unit``:
+    :func:`safety_layer`'s keyword arguments (the tolerance's unit, the planner's dt and gamma)."""
     import onnx
     import torch
 
-    layer = safety_layer(horizon_s, q_tolerance).eval()
+    layer = safety_layer(horizon_s, q_tolerance, **unit).eval()
     args = (torch.zeros(2, 8), torch.zeros(2, 3, 5), torch.ones(2, 3), torch.zeros(2, 81))
     names = ["robot", "obstacles", "obstacle_mask", "q"]
     buf = io.BytesIO()
@@ -209,17 +250,20 @@ def add_safety_layer(
     horizon_s: float,
     *,
     q_tolerance: float = 0.0,
+    q_tolerance_unit: str = "q",
     source_sha256: str | None = None,
 ) -> Any:
     """A copy of the planner ``model`` (``onnx.ModelProto`` with a cdplan spec) whose ``action``
     and ``velocity`` come from the safety layer with ``horizon_s`` (s) and the goal-progress
-    tie-break's ``q_tolerance`` (0: none); spec ``safety.horizon_s`` (and ``q_tolerance``).
+    tie-break's ``q_tolerance`` (0: none) in ``q_tolerance_unit`` (``"q"``, or ``"ticks"`` of
+    delay: module docstring); spec ``safety.horizon_s`` (and ``q_tolerance``, its unit).
     ``ValueError`` if the model has a safety layer already or is not a float planner graph
     (quantized files are refused: add the layer, then quantize)."""
     import onnx
 
     horizon = check_horizon(horizon_s)
     tolerance = check_q_tolerance(q_tolerance)
+    unit = check_q_tolerance_unit(q_tolerance_unit)
     meta = {p.key: p.value for p in model.metadata_props}
     if METADATA_KEY not in meta:
         raise ValueError(f"model: no {METADATA_KEY!r} metadata; not a cdplan planner graph")
@@ -241,7 +285,9 @@ def add_safety_layer(
     if not {"q", "action", "velocity"} <= outputs:
         raise ValueError(f"model: expected outputs q, action, velocity, got {sorted(outputs)}")
     layer = onnx.compose.add_prefix(
-        _layer_graph(horizon, _opset(model), tolerance),
+        _layer_graph(
+            horizon, _opset(model), tolerance, q_tolerance_unit=unit, dt=spec.dt, gamma=spec.gamma
+        ),
         PREFIX,
         rename_nodes=True,
         rename_edges=True,
@@ -265,14 +311,14 @@ def add_safety_layer(
     g.output.extend(o for o in layer.graph.output)
     source_sha = source_sha256 or hashlib.sha256(model.SerializeToString()).hexdigest()
     spec = dataclasses.replace(
-        spec.with_safety(horizon, tolerance),
+        spec.with_safety(horizon, tolerance, unit),
         provenance={
             **spec.provenance,
             "safety_layer": {"cdplan_version": __version__, "source_sha256": source_sha},
         },
     )
     set_spec_metadata(out, spec)
-    layer_text = describe_safety_layer(horizon, tolerance)
+    layer_text = describe_safety_layer(horizon, tolerance, unit)
     out.doc_string = (model.doc_string + f"; safety layer, {layer_text}").lstrip("; ")
     onnx.checker.check_model(out, full_check=True)
     return out
@@ -309,6 +355,7 @@ def add_safety(
     *,
     horizon_s: float,
     q_tolerance: float = 0.0,
+    q_tolerance_unit: str = "q",
 ) -> ModelSpec:
     """Write ``src`` (a planner .onnx) with the safety layer to ``dst`` (atomically); returns
     the new spec. See :func:`add_safety_layer`."""
@@ -318,6 +365,7 @@ def add_safety(
         onnx.load(os.fspath(src)),
         horizon_s,
         q_tolerance=q_tolerance,
+        q_tolerance_unit=q_tolerance_unit,
         source_sha256=sha256_file(src),
     )
     atomic_write(dst, model.SerializeToString())

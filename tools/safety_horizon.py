@@ -80,6 +80,12 @@ def main(argv: list[str] | None = None) -> int:
         default="0",
         help="goal-progress tie-break tolerances, comma list (0: none; > 0 only with H > 0)",
     )
+    ap.add_argument(
+        "--q-tolerance-unit",
+        choices=("q", "ticks"),
+        default="q",
+        help="unit of the tolerances: q, or ticks of delay (cdplan export --q-tolerance-unit)",
+    )
     ap.add_argument("--cases", type=int, default=100, help="validation cases per family")
     ap.add_argument("--seed", type=int, default=0, help="case seed (split val)")
     ap.add_argument("--entries", default=",".join(DEFAULT_ENTRIES), help="world-suite labels")
@@ -108,7 +114,13 @@ def main(argv: list[str] | None = None) -> int:
             models[(h, t)] = source
             if h > 0:
                 models[(h, t)] = str(Path(tmp) / f"h{h:g}-t{t:g}.onnx")
-                add_safety(source, models[(h, t)], horizon_s=h, q_tolerance=t)
+                add_safety(
+                    source,
+                    models[(h, t)],
+                    horizon_s=h,
+                    q_tolerance=t,
+                    q_tolerance_unit=args.q_tolerance_unit,
+                )
         jobs = [(setting, label) for setting in settings for label in labels]
         t0 = time.perf_counter()
         if args.jobs <= 1:
@@ -129,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
             {
                 "horizon_s": h,
                 "q_tolerance": t,
+                "q_tolerance_unit": args.q_tolerance_unit,
                 "mean_success": float(np.mean([r["success"] for r in fam])),
                 "families": fam,
             }

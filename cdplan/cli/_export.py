@@ -93,6 +93,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "value network does not resolve do not make the robot crawl. Default 0: the best "
         "clear q (docs/runtime.md, 'Safety layer')",
     )
+    p.add_argument(
+        "--q-tolerance-unit",
+        choices=("q", "ticks"),
+        default="q",
+        help="unit of --q-tolerance: 'q' (default; EPS in units of q, spec format 7) or "
+        "'ticks' of delay (format 8): EPS x best clear q x (1 - gamma^(dt v_pref)), the value "
+        "one tick of delay costs there, so the tolerance means the same near and far from the "
+        "goal",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the parity observations")
     p.add_argument("--opset", type=int, default=17, help="ONNX opset (>= 17, default 17)")
     p.add_argument("--json", metavar="PATH", default=None, help="also write the report as JSON")
@@ -177,6 +186,8 @@ def _check_args(args: argparse.Namespace) -> None:
         raise ValueError(
             "--q-tolerance: the tie-break is part of the safety layer; add --safety-horizon S"
         )
+    if args.q_tolerance_unit != "q" and tol == 0:
+        raise ValueError("--q-tolerance-unit: only with a tie-break; add --q-tolerance EPS")
     if not Path(args.source).exists():
         raise ValueError(f"RUN_OR_CHECKPOINT: no such file or directory {args.source!r}")
     if _is_graph(args):
@@ -199,8 +210,8 @@ def _check_args(args: argparse.Namespace) -> None:
         if given:
             raise ValueError(
                 f"{', '.join(given)}: not with a .onnx source (they are choices of the export "
-                "from a run; only --safety-horizon, --q-tolerance, --samples, --seed and --json "
-                "apply)"
+                "from a run; only --safety-horizon, --q-tolerance(-unit), --samples, --seed and "
+                "--json apply)"
             )
     check_options(args, files=["-o/--output", "--json"])
 
@@ -230,7 +241,9 @@ def _describe(safety: dict[str, Any]) -> str:
     """A report's safety block in words (the exporter is imported by then: see ``run``)."""
     from exporters import describe_safety_layer
 
-    return describe_safety_layer(safety["horizon_s"], safety.get("q_tolerance", 0.0))
+    return describe_safety_layer(
+        safety["horizon_s"], safety.get("q_tolerance", 0.0), safety.get("q_tolerance_unit", "q")
+    )
 
 
 def _obstacle_range(text: str) -> str | float | None:
@@ -273,6 +286,7 @@ def run(args: argparse.Namespace) -> int:
                 args.output,
                 horizon_s=args.safety_horizon,
                 q_tolerance=args.q_tolerance,
+                q_tolerance_unit=args.q_tolerance_unit,
                 log=stage,
                 **option_values(args, "samples", "seed"),
             )
@@ -285,6 +299,7 @@ def run(args: argparse.Namespace) -> int:
                 predictor=args.predictor,
                 safety_horizon_s=args.safety_horizon,
                 safety_q_tolerance=args.q_tolerance,
+                safety_q_tolerance_unit=args.q_tolerance_unit,
                 log=stage,
                 **options,
             )

@@ -48,6 +48,9 @@ obstacle row for ``H`` seconds at constant velocities (``exporters/_safety.py``;
 Version 7 lets that block hold ``"q_tolerance": eps`` (>= 0; absent = 0): among the clear
 candidates whose q is within ``eps`` of the best clear q, the layer takes the one with the
 largest velocity component toward the goal (the goal-progress tie-break, docs/runtime.md).
+Version 8 lets it also hold ``"q_tolerance_unit": "q" | "ticks"`` (absent = ``"q"``): eps in
+units of q, or in ticks of delay, ``eps = k max(q*, 0) (1 - gamma^(dt v_pref))`` with ``q*``
+the best clear q (``exporters/_safety.py``).
 
 Version 5 adds the optional ``ranges`` field ``"obstacle_distance_m": R_o`` (m > 0): obstacles
 whose centre and walls whose nearest point is farther than ``R_o`` from the robot are left out
@@ -81,6 +84,8 @@ nothing is left out.
   same commands as before.
 * **7**: the ``safety`` block may hold ``q_tolerance`` (above). Interface unchanged; a
   version-6 file has tolerance 0 (the best clear q) and gives the same commands as before.
+* **8**: the ``safety`` block may hold ``q_tolerance_unit`` (above). Interface unchanged; a
+  version-7 file has unit ``"q"`` and gives the same commands as before.
 
 Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._layout`.
 """
@@ -103,10 +108,12 @@ from ._spec import StateSpec
 
 METADATA_KEY = "cdplan.spec"
 FORMAT_NAME = "cdplan.planner"
-FORMAT_VERSION = 7
-KNOWN_FORMAT_VERSIONS = (1, 2, 3, 4, 5, 6, 7)
+FORMAT_VERSION = 8
+KNOWN_FORMAT_VERSIONS = (1, 2, 3, 4, 5, 6, 7, 8)
 #: The safety rules this runtime knows (the ``safety`` block's ``rule``; the graph applies it).
 SAFETY_RULES = ("constant-velocity-contact",)
+#: Units of the safety layer's tie-break tolerance (format 8): q itself, or ticks of delay.
+Q_TOLERANCE_UNITS = ("q", "ticks")
 #: The wall encodings this runtime knows (the ``static_geometry`` block's ``walls``).
 WALL_ENCODINGS = ("nearest-point-rows",)
 #: The goal distance every arena-trained model saw: CrowdNav's robot starts at (0, -4) with the
@@ -143,6 +150,7 @@ _TOP_LEVEL_KEYS = {
     5: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry"},
     6: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry", "safety"},
     7: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry", "safety"},
+    8: _TOP_LEVEL_KEYS_V1 | {"reward", "ranges", "static_geometry", "safety"},
 }
 #: Tolerance when checking a model's action set against :mod:`cdplan.runtime._actions`.
 _ACTION_TOL = 1e-6
@@ -217,16 +225,22 @@ def _static_geometry(block: Any, version: int) -> dict[str, Any]:
     return out
 
 
-def _safety(block: Any, version: int) -> dict[str, float]:
-    """``ModelSpec`` keyword arguments from a version-6 or -7 ``safety`` block."""
+def _safety(block: Any, version: int) -> dict[str, Any]:
+    """``ModelSpec`` keyword arguments from a version-6 to -8 ``safety`` block."""
     where = "model spec 'safety'"
     if not isinstance(block, dict):
         raise ValueError(f"{where}: expected dict, got {block!r}")
-    _only_known(block, ["rule", "horizon_s"] + (["q_tolerance"] if version >= 7 else []), where)
+    known = ["rule", "horizon_s"] + (["q_tolerance"] if version >= 7 else [])
+    _only_known(block, known + (["q_tolerance_unit"] if version >= 8 else []), where)
     _one_of(block, "rule", SAFETY_RULES, where)
-    out = {"safety_horizon_s": float(_require(block, "horizon_s", (int, float), where))}
+    out: dict[str, Any] = {
+        "safety_horizon_s": float(_require(block, "horizon_s", (int, float), where))
+    }
     if "q_tolerance" in block:
         out["safety_q_tolerance"] = float(_require(block, "q_tolerance", (int, float), where))
+    if "q_tolerance_unit" in block:
+        unit = _one_of(block, "q_tolerance_unit", Q_TOLERANCE_UNITS, where)
+        out["safety_q_tolerance_unit"] = unit
     return out
 
 
@@ -281,6 +295,8 @@ class ModelSpec:
     #: The safety layer's goal-progress tie-break: among clear candidates within this much of
     #: the best clear q, the one most toward the goal; 0 = the best clear q (format 6 files).
     safety_q_tolerance: float = 0.0
+    #: Unit of ``safety_q_tolerance``: ``"q"`` (format 7) or ``"ticks"`` of delay (format 8).
+    safety_q_tolerance_unit: str = "q"
 
     def __post_init__(self) -> None:
         if self.wall_encoding not in WALL_ENCODINGS:
@@ -335,6 +351,11 @@ class ModelSpec:
                 "model spec: safety 'q_tolerance' expected a finite number >= 0 in a safety "
                 f"block, got {tol}"
             )
+        if self.safety_q_tolerance_unit not in Q_TOLERANCE_UNITS:
+            raise ValueError(
+                f"model spec: safety 'q_tolerance_unit' expected one of "
+                f"{list(Q_TOLERANCE_UNITS)}, got {self.safety_q_tolerance_unit!r}"
+            )
         k = self.fixed_obstacles
         if k is not None and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
             raise ValueError(
@@ -366,10 +387,15 @@ class ModelSpec:
     def output_names(self) -> tuple[str, ...]:
         return OUTPUT_NAMES
 
-    def with_safety(self, horizon_s: float, q_tolerance: float = 0.0) -> ModelSpec:
+    def with_safety(
+        self, horizon_s: float, q_tolerance: float = 0.0, q_tolerance_unit: str = "q"
+    ) -> ModelSpec:
         """This spec with a safety layer of ``horizon_s`` seconds (and its tie-break)."""
         return dataclasses.replace(
-            self, safety_horizon_s=float(horizon_s), safety_q_tolerance=float(q_tolerance)
+            self,
+            safety_horizon_s=float(horizon_s),
+            safety_q_tolerance=float(q_tolerance),
+            safety_q_tolerance_unit=q_tolerance_unit,
         )
 
     def _safety_block(self) -> dict[str, Any]:
@@ -378,6 +404,8 @@ class ModelSpec:
         block: dict[str, Any] = {"rule": SAFETY_RULES[0], "horizon_s": self.safety_horizon_s}
         if self.safety_q_tolerance > 0:  # written only when set, as format 6 wrote the block
             block["q_tolerance"] = self.safety_q_tolerance
+        if self.safety_q_tolerance_unit != "q":  # format 8; unit "q" writes what format 7 did
+            block["q_tolerance_unit"] = self.safety_q_tolerance_unit
         return {"safety": block}
 
     def to_dict(self) -> dict[str, Any]:

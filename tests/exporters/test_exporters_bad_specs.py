@@ -41,7 +41,7 @@ def test_model_without_metadata_is_refused(model_dir, tmp_path):
     [
         (
             lambda d: d.update(format_version=99),
-            "unknown format version 99; this cdplan understands [1, 2, 3, 4, 5, 6, 7]",
+            "unknown format version 99; this cdplan understands [1, 2, 3, 4, 5, 6, 7, 8]",
         ),
         (lambda d: d.update(format="other"), "field 'format' expected 'cdplan.planner'"),
         (lambda d: d["actions"].update(count=25), "wrong action count: expected 81, got 25"),

@@ -209,6 +209,15 @@ def test_cdplan_export_adds_the_safety_layer_to_a_run_and_to_a_graph(
     spec = Planner.load(layered).spec
     assert spec.safety_horizon_s == 1.0 and spec.safety_q_tolerance == 0.005
     assert "tie-break" in capsys.readouterr().out
+    ticks = tmp_path / "ticks.onnx"
+    argv = ["export", str(plain), "-o", str(ticks), "--safety-horizon", "1", "--samples", "20"]
+    report = cli_json(
+        [*argv, "--q-tolerance", "1", "--q-tolerance-unit", "ticks", "--json", str(report_path)],
+        report_path,
+    )
+    assert report["ok"] and report["safety"]["q_tolerance_unit"] == "ticks"
+    assert Planner.load(ticks).spec.safety_q_tolerance_unit == "ticks"
+    assert "ticks of delay" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(
@@ -220,6 +229,10 @@ def test_cdplan_export_adds_the_safety_layer_to_a_run_and_to_a_graph(
         (["--safety-horizon", "nan"], "--safety-horizon: expected a number of seconds > 0"),
         (["--q-tolerance", "0.01"], "--q-tolerance: the tie-break is part of the safety layer"),
         (["--safety-horizon", "1", "--q-tolerance", "-1"], "--q-tolerance: expected a number >= 0"),
+        (
+            ["--safety-horizon", "1", "--q-tolerance-unit", "ticks"],
+            "--q-tolerance-unit: only with a tie-break; add --q-tolerance EPS",
+        ),
     ],
 )
 def test_cdplan_export_safety_errors(tmp_path, capsys, extra, message):

@@ -48,7 +48,7 @@ def test_metadata_holds_the_versioned_spec(causal):
     onnx.checker.check_model(model, full_check=True)
     meta = {p.key: p.value for p in model.metadata_props}
     d = json.loads(meta[METADATA_KEY])
-    assert d["format_version"] == 7 and d["backbone"] == "lstm-rl"
+    assert d["format_version"] == 8 and d["backbone"] == "lstm-rl"
     assert d["reward"] == {
         "success_reward": 1.0,
         "collision_penalty": -0.25,

@@ -1,5 +1,6 @@
 """The safety layer (exporters/_safety.py): its rule against a sampled reference, the splice onto
-a planner graph (q untouched, spec format 6/7), the goal-progress tie-break and its refusals."""
+a planner graph (q untouched, spec format 6-8), the goal-progress tie-break (tolerance in q or
+in ticks of delay) and its refusals."""
 
 from __future__ import annotations
 
@@ -130,6 +131,40 @@ def test_the_tie_break_takes_the_clear_candidate_most_toward_the_goal_near_the_b
     assert checked >= 100 and changed >= 50  # the tie-break decides in most scenes
 
 
+def test_a_tolerance_in_ticks_scales_with_the_best_clear_q_and_v_pref():
+    # eps = k max(q*, 0) (1 - gamma^(dt v_pref)): the value of k ticks of delay at the best
+    # clear q; so in q units it is k ticks near the goal (q* ~ 1) and far from it (q* ~ 0.1)
+    k, dt, gamma = 1.5, 0.25, 0.9
+    graph = _layer_graph(HORIZON, 17, k, q_tolerance_unit="ticks", dt=dt, gamma=gamma)
+    sess = ort.InferenceSession(graph.SerializeToString(), providers=["CPUExecutionProvider"])
+    rng = np.random.default_rng(5)
+    checked = changed = 0
+    for i in range(200):
+        robot, obst, mask, q = _scene(rng, int(rng.integers(0, 6)))
+        robot[4:6] = rng.uniform(-6, 6, 2)
+        robot[6] = rng.uniform(0.5, 1.5)  # v_pref (m/s)
+        scale = rng.choice([-0.3, 0.1, 0.5, 1.0])  # q* of a far goal, a near one, a lost cause
+        q = (scale + 0.02 * scale * q).astype(np.float32)
+        lo, hi = (_first_contact(robot, obst, mask, HORIZON, m) for m in (-1e-3, 1e-3))
+        safe = np.isinf(lo)
+        if not np.array_equal(safe, np.isinf(hi)) or not safe.any():
+            continue
+        best = float(np.max(q[safe]))
+        eps = k * max(best, 0.0) * (1 - gamma ** (dt * float(robot[6])))
+        gap = q - (best - eps)
+        if np.any(np.abs(gap[safe]) < 1e-6):
+            continue
+        near = safe & (gap >= 0)
+        g = robot[4:6].astype(np.float64) / np.linalg.norm(robot[4:6])
+        ref = int(np.argmax(np.where(near, UNIT @ g, -np.inf)))
+        feed = {"robot": robot, "obstacles": obst, "obstacle_mask": mask, "q": q}
+        action, _ = sess.run(None, {key: v[None] for key, v in feed.items()})
+        assert int(action[0]) == ref, f"scene {i}"
+        checked += 1
+        changed += ref != int(np.argmax(np.where(safe, q, -np.inf)))
+    assert checked >= 120 and changed >= 30
+
+
 def test_the_tie_break_never_leaves_the_clear_set_and_zero_tolerance_is_the_plain_layer(
     layer, tie_layer
 ):
@@ -204,7 +239,7 @@ def test_the_spliced_planner_keeps_q_and_records_the_layer(shielded, make_obs):
     path, spec = shielded
     assert spec.safety_horizon_s == HORIZON
     d = json.loads(onnx.load(str(path)).metadata_props[-1].value)
-    assert d["format_version"] == 7
+    assert d["format_version"] == 8
     assert d["safety"] == {"rule": "constant-velocity-contact", "horizon_s": HORIZON}
     plain, safe = Planner.load(PLAIN), Planner.load(path)
     assert plain.spec.safety_horizon_s is None and safe.spec.safety_horizon_s == HORIZON
@@ -264,7 +299,7 @@ def test_the_tie_break_makes_the_planner_drive_an_open_goal_at_full_speed(tmp_pa
     spec = add_safety(PLAIN, tmp_path / "tie.onnx", horizon_s=HORIZON, q_tolerance=0.005)
     assert spec.safety_q_tolerance == 0.005
     d = json.loads(onnx.load(str(tmp_path / "tie.onnx")).metadata_props[-1].value)
-    assert d["format_version"] == 7
+    assert d["format_version"] == 8
     assert d["safety"] == {
         "rule": "constant-velocity-contact",
         "horizon_s": HORIZON,
@@ -290,6 +325,30 @@ def test_the_tie_break_is_refused_without_a_layer_or_with_a_bad_tolerance(tmp_pa
     with pytest.raises(ValueError, match=re.escape("safety 'q_tolerance' expected a finite")):
         ModelSpec.from_dict({**d, "safety": {**d["safety"], "q_tolerance": -1}})
     assert "q_tolerance" not in json.loads(spec.with_safety(1.0).to_json())["safety"]
+
+
+def test_the_tolerance_unit_is_format_8_and_checked(tmp_path):
+    spec = add_safety(
+        PLAIN, tmp_path / "ticks.onnx", horizon_s=1.5, q_tolerance=1.0, q_tolerance_unit="ticks"
+    )
+    assert (spec.safety_q_tolerance, spec.safety_q_tolerance_unit) == (1.0, "ticks")
+    d = json.loads(onnx.load(str(tmp_path / "ticks.onnx")).metadata_props[-1].value)
+    assert d["format_version"] == 8 and d["safety"]["q_tolerance_unit"] == "ticks"
+    assert Planner.load(tmp_path / "ticks.onnx").spec == spec
+    assert "within 1 ticks of delay" in onnx.load(str(tmp_path / "ticks.onnx")).doc_string
+    # unit "q" writes the format-7 block, so those files read the same in either version
+    q_unit = json.loads(spec.with_safety(1.5, 0.01).to_json())["safety"]
+    assert "q_tolerance_unit" not in q_unit
+    with pytest.raises(ValueError, match=re.escape("unknown fields ['q_tolerance_unit']")):
+        ModelSpec.from_dict({**d, "format_version": 7})
+    bad = {**d, "safety": {**d["safety"], "q_tolerance_unit": "seconds"}}
+    with pytest.raises(ValueError, match=re.escape("field 'q_tolerance_unit' expected one of")):
+        ModelSpec.from_dict(bad)
+    with pytest.raises(ValueError, match=re.escape("safety 'q_tolerance_unit' expected one of")):
+        dataclasses.replace(spec, safety_q_tolerance_unit="meters")
+    with pytest.raises(ValueError, match=re.escape("q tolerance unit: expected one of q, ticks")):
+        add_safety(PLAIN, tmp_path / "x.onnx", horizon_s=1.0, q_tolerance=1, q_tolerance_unit="s")
+    assert not (tmp_path / "x.onnx").exists()
 
 
 def test_format_6_safety_block_is_checked():

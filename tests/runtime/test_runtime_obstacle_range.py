@@ -72,7 +72,7 @@ def _spec_dict() -> dict:
 
 def test_format_5_records_the_obstacle_range_and_format_4_may_not():
     d = _spec_dict()
-    assert d["format_version"] == 7 and d["ranges"]["obstacle_distance_m"] > 0
+    assert d["format_version"] == 8 and d["ranges"]["obstacle_distance_m"] > 0
     assert ModelSpec.from_dict(d).obstacle_range_m == d["ranges"]["obstacle_distance_m"]
     none = {**d, "ranges": {k: v for k, v in d["ranges"].items() if k != "obstacle_distance_m"}}
     assert ModelSpec.from_dict(none).obstacle_range_m is None

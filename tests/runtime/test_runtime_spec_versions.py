@@ -46,9 +46,9 @@ def test_format_1_files_get_the_default_reward(name):
 def test_format_2_round_trip_records_the_reward():
     d = _spec_json(ARENA / "cd-lstm-rl.onnx")
     spec = ModelSpec.from_dict(d)
-    assert FORMAT_VERSION == 7
+    assert FORMAT_VERSION == 8
     out = json.loads(spec.to_json())
-    assert out["format_version"] == 7 and out["reward"] == DEFAULT_REWARD.to_dict()
+    assert out["format_version"] == 8 and out["reward"] == DEFAULT_REWARD.to_dict()
     assert ModelSpec.from_json(spec.to_json()) == spec
     custom = RewardConstants(collision_penalty=-1.0, discomfort_dist=0.3)
     out["reward"] = custom.to_dict()

@@ -164,7 +164,7 @@ def _spec_dict(model: str | Path = ARENA / "lstm-rl.onnx") -> dict:
 @pytest.mark.parametrize("points", [5, 1])
 def test_format_4_records_the_wall_encoding(points):
     d = _spec_dict("lstm-rl" if points == 5 else ARENA / "lstm-rl.onnx")
-    assert d["format_version"] == 7
+    assert d["format_version"] == 8
     assert d["static_geometry"] == {
         "walls": "nearest-point-rows",
         "wall_radius": 0.0,
