@@ -135,11 +135,10 @@ def _torch_layer() -> Any:
                 norm = torch.clamp(torch.linalg.vector_norm(to_goal, dim=1, keepdim=True), 1e-6)
                 progress = (self.unit_actions.unsqueeze(0) * (to_goal / norm).unsqueeze(1)).sum(-1)
                 best_q = q_safe.amax(dim=1, keepdim=True)  # [B, 1]
+                eps: torch.Tensor | float = self.q_tolerance  # unit "q": the format-7 graph
                 if self.q_tolerance_unit == "ticks":
                     tick = 1.0 - torch.exp(self.log_gamma_dt * v_pref)  # [B, 1]
                     eps = self.q_tolerance * torch.clamp(best_q, min=0.0) * tick
-                else:
-                    eps = torch.full_like(best_q, self.q_tolerance)
                 near = safe & (q_safe >= best_q - eps)
                 best_safe = torch.argmax(
                     torch.where(near, progress, torch.full_like(progress, -1e9)), dim=1

@@ -327,6 +327,25 @@ def test_the_tie_break_is_refused_without_a_layer_or_with_a_bad_tolerance(tmp_pa
     assert "q_tolerance" not in json.loads(spec.with_safety(1.0).to_json())["safety"]
 
 
+def test_splicing_the_bundled_layer_again_gives_the_bundled_graph(tmp_path):
+    # the bundled lstm-rl is PLAIN with the 1.5 s layer at 0.01 (unit q, written in format 7):
+    # today's exporter must rebuild it node for node and weight for weight
+    from cdplan.runtime import bundled_model_path
+
+    add_safety(PLAIN, tmp_path / "again.onnx", horizon_s=1.5, q_tolerance=0.01)
+    again, bundled = (
+        onnx.load(str(tmp_path / "again.onnx")),
+        onnx.load(str(bundled_model_path("lstm-rl"))),
+    )
+    assert [(n.op_type, n.input, n.output) for n in again.graph.node] == [
+        (n.op_type, n.input, n.output) for n in bundled.graph.node
+    ]
+    weights = {i.name: onnx.numpy_helper.to_array(i) for i in bundled.graph.initializer}
+    assert len(again.graph.initializer) == len(weights)
+    for init in again.graph.initializer:
+        np.testing.assert_array_equal(onnx.numpy_helper.to_array(init), weights[init.name])
+
+
 def test_the_tolerance_unit_is_format_8_and_checked(tmp_path):
     spec = add_safety(
         PLAIN, tmp_path / "ticks.onnx", horizon_s=1.5, q_tolerance=1.0, q_tolerance_unit="ticks"
