@@ -18,7 +18,7 @@ from cdplan.files import sha256_file
 from ._onnx import export_onnx
 from ._parity import compare, onnx_runner, verify_parity
 from ._quantize import quantize_int8
-from ._safety import add_safety, check_horizon, check_q_tolerance, check_q_tolerance_unit
+from ._safety import add_safety, check_horizon, check_q_tolerance
 from ._samples import Sample, random_samples, sim_samples
 from ._speed import step_latency_ms
 
@@ -151,20 +151,20 @@ def safety_report(
     *,
     horizon_s: float,
     q_tolerance: float = 0.0,
-    q_tolerance_unit: str = "q",
+    q_tolerance_ticks: float = 0.0,
 ) -> dict[str, Any]:
     """Write ``src`` with the safety layer to ``dst`` and compare the two on ``samples``:
     ``max_q_diff`` (must be 0: the layer leaves q alone) and the share of samples whose action
     the layer changed."""
     spec = add_safety(
-        src, dst, horizon_s=horizon_s, q_tolerance=q_tolerance, q_tolerance_unit=q_tolerance_unit
+        src, dst, horizon_s=horizon_s, q_tolerance=q_tolerance, q_tolerance_ticks=q_tolerance_ticks
     )
     rows = spec.fixed_obstacles
     diff = compare(onnx_runner(src), onnx_runner(dst), samples, spec.state, rows=rows)
     return {
         "horizon_s": float(horizon_s),
         "q_tolerance": float(q_tolerance),
-        "q_tolerance_unit": q_tolerance_unit,
+        "q_tolerance_ticks": float(q_tolerance_ticks),
         "samples": diff.samples,
         "max_q_diff": diff.max_q_diff,
         "changed_actions": 1.0 - diff.identical_actions,
@@ -177,7 +177,7 @@ def export_safety(
     *,
     horizon_s: float,
     q_tolerance: float = 0.0,
-    q_tolerance_unit: str = "q",
+    q_tolerance_ticks: float = 0.0,
     samples: int = 1000,
     seed: int = 0,
     log: Callable[[str], None] = lambda msg: None,
@@ -189,7 +189,7 @@ def export_safety(
 
     check_horizon(horizon_s)
     check_q_tolerance(q_tolerance)
-    check_q_tolerance_unit(q_tolerance_unit)
+    check_q_tolerance(q_tolerance_ticks, "q tolerance in ticks")
     if samples < 1:
         raise ValueError(f"samples: expected >= 1, got {samples}")
     spec = Planner.load(source).spec
@@ -204,7 +204,7 @@ def export_safety(
         obs,
         horizon_s=horizon_s,
         q_tolerance=q_tolerance,
-        q_tolerance_unit=q_tolerance_unit,
+        q_tolerance_ticks=q_tolerance_ticks,
     )
     median, p99 = step_latency_ms(output, n_obstacles=min(10, spec.fixed_obstacles or 10))
     return {
@@ -235,7 +235,7 @@ def export_run(
     predictor: str | os.PathLike[str] | None = None,
     safety_horizon_s: float | None = None,
     safety_q_tolerance: float = 0.0,
-    safety_q_tolerance_unit: str = "q",
+    safety_q_tolerance_ticks: float = 0.0,
     log: Callable[[str], None] = lambda msg: None,
 ) -> dict[str, Any]:
     """Export the trained module of ``source`` (run dir or .pt) to ``output`` and verify it.
@@ -243,8 +243,8 @@ def export_run(
     ``safety_horizon_s``: add the safety layer (``exporters/_safety.py``) with this horizon
     (s) after the parity check against torch (which checks the network's graph; the layer
     only re-picks ``action`` / ``velocity`` from its ``q``, see :func:`safety_report`), and
-    with the goal-progress tie-break ``safety_q_tolerance`` (0: none; needs the layer) in
-    ``safety_q_tolerance_unit`` (``"q"`` or ``"ticks"`` of delay).
+    with the goal-progress tie-break's tolerances ``safety_q_tolerance`` (in q) and
+    ``safety_q_tolerance_ticks`` (in ticks of delay; 0: none; either needs the layer).
 
     ``obstacle_range``: the graph's obstacle range (spec ``ranges.obstacle_distance_m``): None
     (default) for none, a distance in m, or ``"auto"`` for :func:`training_obstacle_range` of
@@ -281,11 +281,15 @@ def export_run(
         )
     if safety_horizon_s is not None:
         check_horizon(safety_horizon_s)
-    if check_q_tolerance(safety_q_tolerance) > 0 and safety_horizon_s is None:
-        raise ValueError(
-            "safety_q_tolerance: the tie-break is part of the safety layer; give a horizon"
-        )
-    check_q_tolerance_unit(safety_q_tolerance_unit)
+    tolerances = {
+        "safety_q_tolerance": check_q_tolerance(safety_q_tolerance),
+        "safety_q_tolerance_ticks": check_q_tolerance(
+            safety_q_tolerance_ticks, "q tolerance in ticks"
+        ),
+    }
+    for name, tol in tolerances.items():
+        if tol > 0 and safety_horizon_s is None:
+            raise ValueError(f"{name}: the tie-break is part of the safety layer; give a horizon")
     checkpoint = resolve_checkpoint(source)
     log(f"loading {checkpoint}")
     module = load_decision_module(checkpoint)
@@ -367,7 +371,7 @@ def export_run(
                 obs,
                 horizon_s=safety_horizon_s,
                 q_tolerance=safety_q_tolerance,
-                q_tolerance_unit=safety_q_tolerance_unit,
+                q_tolerance_ticks=safety_q_tolerance_ticks,
             )
         finally:
             plain.unlink(missing_ok=True)

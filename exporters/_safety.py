@@ -17,12 +17,13 @@ the goal lies 0.001-0.007 below the argmax, which then crawls at 0.3-0.5 m/s for
 seconds; one tick of delay costs ``V (1 - gamma^(dt v_pref))``, about 0.013 at V = 0.5
 (docs/design-decisions.md, "Goal-progress tie-break").
 
-The tolerance is in units of q (``q_tolerance_unit`` ``"q"``, format 7) or, from format 8, in
-**ticks of delay** (``"ticks"``): ``eps_b = k max(q*_b, 0) (1 - gamma^(dt v_pref_b))``, with
-``q*_b`` the best clear q of robot row b and ``dt``, ``gamma`` the spec's. A fixed eps in q
-units merges more ticks' worth of candidates the farther the goal is, because q shrinks with
-the distance (``gamma^(d / v_pref)``): at V = 0.12 (20 m) eps = 0.01 is about three ticks, so
-the layer drives greedily goal-ward among clear candidates; k ticks means the same everywhere.
+The tolerance ``eps`` is in units of q (``q_tolerance``, format 7), in **ticks of delay**
+(``q_tolerance_ticks`` K, format 8: ``K max(q*_b, 0) (1 - gamma^(dt v_pref_b))``, with ``q*_b``
+the best clear q of robot row b and ``dt``, ``gamma`` the spec's), or the larger of the two
+when both are given. A fixed eps in q units merges more ticks' worth of candidates the farther
+the goal is, because q shrinks with the distance (``gamma^(d / v_pref)``): at V = 0.12 (20 m)
+eps = 0.01 is about three ticks, so the layer drives greedily goal-ward among clear candidates;
+K ticks means the same everywhere.
 
 **Rule** (per robot row b, candidate velocity ``v_a = unit_action_a * v_pref``, obstacle row j
 with position ``p_j``, velocity ``u_j`` and radius ``r_j``, robot at ``p`` with radius ``r``):
@@ -58,7 +59,6 @@ from cdplan.runtime import (
     OBSTACLE_POS,
     OBSTACLE_RADIUS,
     OBSTACLE_VEL,
-    Q_TOLERANCE_UNITS,
     ROBOT_GOAL,
     ROBOT_POS,
     ROBOT_RADIUS,
@@ -83,13 +83,11 @@ def _torch_layer() -> Any:
 
         unit_actions: torch.Tensor
 
-        def __init__(
-            self, horizon_s: float, q_tolerance: float, unit: str, dt: float, gamma: float
-        ):
+        def __init__(self, horizon_s: float, q_tol: float, ticks: float, dt: float, gamma: float):
             super().__init__()
             self.horizon_s = float(horizon_s)
-            self.q_tolerance = float(q_tolerance)
-            self.q_tolerance_unit = unit  # "q" or "ticks"; built by safety_layer, which checks
+            self.q_tolerance = float(q_tol)
+            self.q_tolerance_ticks = float(ticks)
             # ln(gamma) per second of travel at v_pref: one tick's delay costs 1 - exp(dt v ln g)
             self.log_gamma_dt = float(dt) * math.log(float(gamma))
             self.register_buffer(
@@ -130,15 +128,16 @@ def _torch_layer() -> Any:
             ).amin(-1)  # [B, A]: first contact time (s), inf when clear
             safe = torch.isinf(first)
             q_safe = torch.where(safe, q, torch.full_like(q, -1e9))
-            if self.q_tolerance > 0:  # a Python branch: tolerance 0 leaves the graph as it was
+            if self.q_tolerance > 0 or self.q_tolerance_ticks > 0:  # Python: 0 = the old graph
                 to_goal = robot[:, ROBOT_GOAL] - robot[:, ROBOT_POS]  # [B, 2]
                 norm = torch.clamp(torch.linalg.vector_norm(to_goal, dim=1, keepdim=True), 1e-6)
                 progress = (self.unit_actions.unsqueeze(0) * (to_goal / norm).unsqueeze(1)).sum(-1)
                 best_q = q_safe.amax(dim=1, keepdim=True)  # [B, 1]
-                eps: torch.Tensor | float = self.q_tolerance  # unit "q": the format-7 graph
-                if self.q_tolerance_unit == "ticks":
+                eps: torch.Tensor | float = self.q_tolerance  # q units only: the format-7 graph
+                if self.q_tolerance_ticks > 0:
                     tick = 1.0 - torch.exp(self.log_gamma_dt * v_pref)  # [B, 1]
-                    eps = self.q_tolerance * torch.clamp(best_q, min=0.0) * tick
+                    ticks = self.q_tolerance_ticks * torch.clamp(best_q, min=0.0) * tick
+                    eps = torch.clamp(ticks, min=self.q_tolerance)
                 near = safe & (q_safe >= best_q - eps)
                 best_safe = torch.argmax(
                     torch.where(near, progress, torch.full_like(progress, -1e9)), dim=1
@@ -158,17 +157,17 @@ def safety_layer(
     horizon_s: float,
     q_tolerance: float = 0.0,
     *,
-    q_tolerance_unit: str = "q",
+    q_tolerance_ticks: float = 0.0,
     dt: float = 0.25,
     gamma: float = 0.9,
 ) -> Any:
     """The torch :class:`SafetyLayer` for ``horizon_s`` (s, finite, > 0) and the tie-break's
-    ``q_tolerance`` (finite, >= 0; 0 = none) in ``q_tolerance_unit`` (``"q"`` or ``"ticks"``
-    of delay, which use the planner's tick ``dt`` (s) and discount ``gamma``)."""
+    tolerances (finite, >= 0; 0 = none): ``q_tolerance`` in units of q, ``q_tolerance_ticks``
+    in ticks of delay (which use the planner's tick ``dt`` (s) and discount ``gamma``)."""
     check_horizon(horizon_s)
     check_q_tolerance(q_tolerance)
-    check_q_tolerance_unit(q_tolerance_unit)
-    return _torch_layer()(horizon_s, q_tolerance, q_tolerance_unit, dt, gamma)
+    check_q_tolerance(q_tolerance_ticks, "q tolerance in ticks")
+    return _torch_layer()(horizon_s, q_tolerance, q_tolerance_ticks, dt, gamma)
 
 
 def check_horizon(horizon_s: float) -> float:
@@ -182,38 +181,31 @@ def check_horizon(horizon_s: float) -> float:
 
 
 def describe_safety_layer(
-    horizon_s: float, q_tolerance: float = 0.0, q_tolerance_unit: str = "q"
+    horizon_s: float, q_tolerance: float = 0.0, q_tolerance_ticks: float = 0.0
 ) -> str:
     """The layer in words, as reports and the graph's doc string give it."""
-    unit = "of q" if q_tolerance_unit == "q" else "ticks of delay"
-    tie = f", goal-progress tie-break within {q_tolerance:g} {unit}" if q_tolerance > 0 else ""
+    parts = [f"{q_tolerance:g} of q"] if q_tolerance > 0 else []
+    parts += [f"{q_tolerance_ticks:g} ticks of delay"] if q_tolerance_ticks > 0 else []
+    within = parts[0] if len(parts) == 1 else f"the larger of {' and '.join(parts)}"
+    tie = f", goal-progress tie-break within {within}" if parts else ""
     return f"horizon {horizon_s:g} s{tie}"
 
 
-def check_q_tolerance_unit(unit: str) -> str:
-    """``unit`` if it is a known tie-break tolerance unit; ``ValueError`` otherwise."""
-    if unit not in Q_TOLERANCE_UNITS:
-        raise ValueError(
-            f"q tolerance unit: expected one of {', '.join(Q_TOLERANCE_UNITS)}, got {unit!r}"
-        )
-    return unit
-
-
-def check_q_tolerance(q_tolerance: float) -> float:
-    """``q_tolerance`` as a float; ``ValueError`` unless it is finite and >= 0."""
+def check_q_tolerance(q_tolerance: float, name: str = "q tolerance") -> float:
+    """``q_tolerance`` as a float; ``ValueError`` (naming ``name``) unless it is finite, >= 0."""
     tol = float(q_tolerance)
     if not (math.isfinite(tol) and tol >= 0):
-        raise ValueError(f"q tolerance: expected a finite number >= 0, got {q_tolerance}")
+        raise ValueError(f"{name}: expected a finite number >= 0, got {q_tolerance}")
     return tol
 
 
-def _layer_graph(horizon_s: float, opset: int, q_tolerance: float = 0.0, **unit: Any) -> Any:
-    """The layer alone as an ``onnx.ModelProto`` (dynamic batch and obstacle count); ``unit``:
-    :func:`safety_layer`'s keyword arguments (the tolerance's unit, the planner's dt and gamma)."""
+def _layer_graph(horizon_s: float, opset: int, q_tolerance: float = 0.0, **tie: Any) -> Any:
+    """The layer alone as an ``onnx.ModelProto`` (dynamic batch and obstacle count); ``tie``:
+    :func:`safety_layer`'s keyword arguments (the tolerance in ticks, the planner's dt, gamma)."""
     import onnx
     import torch
 
-    layer = safety_layer(horizon_s, q_tolerance, **unit).eval()
+    layer = safety_layer(horizon_s, q_tolerance, **tie).eval()
     args = (torch.zeros(2, 8), torch.zeros(2, 3, 5), torch.ones(2, 3), torch.zeros(2, 81))
     names = ["robot", "obstacles", "obstacle_mask", "q"]
     buf = io.BytesIO()
@@ -249,20 +241,20 @@ def add_safety_layer(
     horizon_s: float,
     *,
     q_tolerance: float = 0.0,
-    q_tolerance_unit: str = "q",
+    q_tolerance_ticks: float = 0.0,
     source_sha256: str | None = None,
 ) -> Any:
     """A copy of the planner ``model`` (``onnx.ModelProto`` with a cdplan spec) whose ``action``
     and ``velocity`` come from the safety layer with ``horizon_s`` (s) and the goal-progress
-    tie-break's ``q_tolerance`` (0: none) in ``q_tolerance_unit`` (``"q"``, or ``"ticks"`` of
-    delay: module docstring); spec ``safety.horizon_s`` (and ``q_tolerance``, its unit).
+    tie-break's tolerances (0: none): ``q_tolerance`` in q, ``q_tolerance_ticks`` in ticks of
+    delay (module docstring); spec ``safety.horizon_s`` (and the tolerances given).
     ``ValueError`` if the model has a safety layer already or is not a float planner graph
     (quantized files are refused: add the layer, then quantize)."""
     import onnx
 
     horizon = check_horizon(horizon_s)
     tolerance = check_q_tolerance(q_tolerance)
-    unit = check_q_tolerance_unit(q_tolerance_unit)
+    ticks = check_q_tolerance(q_tolerance_ticks, "q tolerance in ticks")
     meta = {p.key: p.value for p in model.metadata_props}
     if METADATA_KEY not in meta:
         raise ValueError(f"model: no {METADATA_KEY!r} metadata; not a cdplan planner graph")
@@ -285,7 +277,7 @@ def add_safety_layer(
         raise ValueError(f"model: expected outputs q, action, velocity, got {sorted(outputs)}")
     layer = onnx.compose.add_prefix(
         _layer_graph(
-            horizon, _opset(model), tolerance, q_tolerance_unit=unit, dt=spec.dt, gamma=spec.gamma
+            horizon, _opset(model), tolerance, q_tolerance_ticks=ticks, dt=spec.dt, gamma=spec.gamma
         ),
         PREFIX,
         rename_nodes=True,
@@ -310,14 +302,14 @@ def add_safety_layer(
     g.output.extend(o for o in layer.graph.output)
     source_sha = source_sha256 or hashlib.sha256(model.SerializeToString()).hexdigest()
     spec = dataclasses.replace(
-        spec.with_safety(horizon, tolerance, unit),
+        spec.with_safety(horizon, tolerance, ticks),
         provenance={
             **spec.provenance,
             "safety_layer": {"cdplan_version": __version__, "source_sha256": source_sha},
         },
     )
     set_spec_metadata(out, spec)
-    layer_text = describe_safety_layer(horizon, tolerance, unit)
+    layer_text = describe_safety_layer(horizon, tolerance, ticks)
     out.doc_string = (model.doc_string + f"; safety layer, {layer_text}").lstrip("; ")
     onnx.checker.check_model(out, full_check=True)
     return out
@@ -354,7 +346,7 @@ def add_safety(
     *,
     horizon_s: float,
     q_tolerance: float = 0.0,
-    q_tolerance_unit: str = "q",
+    q_tolerance_ticks: float = 0.0,
 ) -> ModelSpec:
     """Write ``src`` (a planner .onnx) with the safety layer to ``dst`` (atomically); returns
     the new spec. See :func:`add_safety_layer`."""
@@ -364,7 +356,7 @@ def add_safety(
         onnx.load(os.fspath(src)),
         horizon_s,
         q_tolerance=q_tolerance,
-        q_tolerance_unit=q_tolerance_unit,
+        q_tolerance_ticks=q_tolerance_ticks,
         source_sha256=sha256_file(src),
     )
     atomic_write(dst, model.SerializeToString())

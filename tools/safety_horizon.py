@@ -81,10 +81,10 @@ def main(argv: list[str] | None = None) -> int:
         help="goal-progress tie-break tolerances, comma list (0: none; > 0 only with H > 0)",
     )
     ap.add_argument(
-        "--q-tolerance-unit",
-        choices=("q", "ticks"),
-        default="q",
-        help="unit of the tolerances: q, or ticks of delay (cdplan export --q-tolerance-unit)",
+        "--q-tolerances-ticks",
+        default="0",
+        help="the same in ticks of delay, comma list (cdplan export --q-tolerance-ticks); every "
+        "pair with --q-tolerances is a setting (the layer takes the larger tolerance)",
     )
     ap.add_argument("--cases", type=int, default=100, help="validation cases per family")
     ap.add_argument("--seed", type=int, default=0, help="case seed (split val)")
@@ -97,29 +97,29 @@ def main(argv: list[str] | None = None) -> int:
     from exporters import add_safety
 
     horizons = [float(x) for x in args.horizons.split(",")]
-    tolerances = [float(x) for x in args.q_tolerances.split(",")]
+    tolerances = [
+        (float(t), float(k))
+        for t in args.q_tolerances.split(",")
+        for k in args.q_tolerances_ticks.split(",")
+    ]
     labels = [s.strip() for s in args.entries.split(",")]
     known = [e.label for e in suite_entries("world")]
     bad = [x for x in labels if x not in known]
-    if bad or args.cases < 1 or any(h < 0 for h in horizons) or any(t < 0 for t in tolerances):
+    if bad or args.cases < 1 or any(h < 0 for h in horizons) or any(min(t) < 0 for t in tolerances):
         msg = f"error: entries {bad} not in {known}, or cases < 1, or a horizon or tolerance < 0"
         print(msg, file=sys.stderr)
         return 2
-    # (H, tolerance) settings; a tolerance needs the layer, so H = 0 runs once, untied
-    settings = [(h, t) for h in horizons for t in tolerances if h > 0 or t == 0]
+    # (H, tolerance in q, in ticks) settings; a tolerance needs the layer, so H = 0 runs once
+    settings = [(h, t, k) for h in horizons for t, k in tolerances if h > 0 or t == k == 0]
     source = str(Planner.load(args.model).source)
     with tempfile.TemporaryDirectory() as tmp:
         models = {}
-        for h, t in settings:
-            models[(h, t)] = source
+        for h, t, k in settings:
+            models[(h, t, k)] = source
             if h > 0:
-                models[(h, t)] = str(Path(tmp) / f"h{h:g}-t{t:g}.onnx")
+                models[(h, t, k)] = str(Path(tmp) / f"h{h:g}-t{t:g}-k{k:g}.onnx")
                 add_safety(
-                    source,
-                    models[(h, t)],
-                    horizon_s=h,
-                    q_tolerance=t,
-                    q_tolerance_unit=args.q_tolerance_unit,
+                    source, models[(h, t, k)], horizon_s=h, q_tolerance=t, q_tolerance_ticks=k
                 )
         jobs = [(setting, label) for setting in settings for label in labels]
         t0 = time.perf_counter()
@@ -135,19 +135,20 @@ def main(argv: list[str] | None = None) -> int:
                 }
                 results = {job: f.result() for job, f in futures.items()}
     rows = []
-    for h, t in settings:
-        fam = [results[((h, t), label)] for label in labels]
+    for h, t, k in settings:
+        fam = [results[((h, t, k), label)] for label in labels]
         rows.append(
             {
                 "horizon_s": h,
                 "q_tolerance": t,
-                "q_tolerance_unit": args.q_tolerance_unit,
+                "q_tolerance_ticks": k,
                 "mean_success": float(np.mean([r["success"] for r in fam])),
                 "families": fam,
             }
         )
         mean = rows[-1]["mean_success"]
-        print(f"H={h:<4g} tol={t:<6g} mean success {mean:.3f}  {cells(fam)}", flush=True)
+        setting = f"H={h:<4g} tol={t:<6g} ticks={k:<4g}"
+        print(f"{setting} mean success {mean:.3f}  {cells(fam)}", flush=True)
     finish(args, labels, rows, t0, source=source)
     return 0
 

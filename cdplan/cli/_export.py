@@ -94,13 +94,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "clear q (docs/runtime.md, 'Safety layer')",
     )
     p.add_argument(
-        "--q-tolerance-unit",
-        choices=("q", "ticks"),
-        default="q",
-        help="unit of --q-tolerance: 'q' (default; EPS in units of q, spec format 7) or "
-        "'ticks' of delay (format 8): EPS x best clear q x (1 - gamma^(dt v_pref)), the value "
-        "one tick of delay costs there, so the tolerance means the same near and far from the "
-        "goal",
+        "--q-tolerance-ticks",
+        type=float,
+        default=0.0,
+        metavar="K",
+        help="with --safety-horizon: the same tie-break with a tolerance of K ticks of delay "
+        "(spec format 8): K x best clear q x (1 - gamma^(dt v_pref)), what K ticks of delay "
+        "cost there, so it means the same near and far from the goal. With --q-tolerance "
+        "too, the larger of the two. Default 0: none",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the parity observations")
     p.add_argument("--opset", type=int, default=17, help="ONNX opset (>= 17, default 17)")
@@ -179,15 +180,16 @@ def _check_args(args: argparse.Namespace) -> None:
     h = args.safety_horizon
     if h is not None and not (math.isfinite(h) and h > 0):
         raise ValueError(f"--safety-horizon: expected a number of seconds > 0, got {h}")
-    tol = args.q_tolerance
-    if not (math.isfinite(tol) and tol >= 0):
-        raise ValueError(f"--q-tolerance: expected a number >= 0, got {tol}")
-    if tol > 0 and h is None:
-        raise ValueError(
-            "--q-tolerance: the tie-break is part of the safety layer; add --safety-horizon S"
-        )
-    if args.q_tolerance_unit != "q" and tol == 0:
-        raise ValueError("--q-tolerance-unit: only with a tie-break; add --q-tolerance EPS")
+    for flag, tol in (
+        ("--q-tolerance", args.q_tolerance),
+        ("--q-tolerance-ticks", args.q_tolerance_ticks),
+    ):
+        if not (math.isfinite(tol) and tol >= 0):
+            raise ValueError(f"{flag}: expected a number >= 0, got {tol}")
+        if tol > 0 and h is None:
+            raise ValueError(
+                f"{flag}: the tie-break is part of the safety layer; add --safety-horizon S"
+            )
     if not Path(args.source).exists():
         raise ValueError(f"RUN_OR_CHECKPOINT: no such file or directory {args.source!r}")
     if _is_graph(args):
@@ -210,7 +212,7 @@ def _check_args(args: argparse.Namespace) -> None:
         if given:
             raise ValueError(
                 f"{', '.join(given)}: not with a .onnx source (they are choices of the export "
-                "from a run; only --safety-horizon, --q-tolerance(-unit), --samples, --seed and "
+                "from a run; only --safety-horizon, --q-tolerance(-ticks), --samples, --seed and "
                 "--json apply)"
             )
     check_options(args, files=["-o/--output", "--json"])
@@ -242,7 +244,7 @@ def _describe(safety: dict[str, Any]) -> str:
     from exporters import describe_safety_layer
 
     return describe_safety_layer(
-        safety["horizon_s"], safety.get("q_tolerance", 0.0), safety.get("q_tolerance_unit", "q")
+        safety["horizon_s"], safety.get("q_tolerance", 0.0), safety.get("q_tolerance_ticks", 0.0)
     )
 
 
@@ -286,7 +288,7 @@ def run(args: argparse.Namespace) -> int:
                 args.output,
                 horizon_s=args.safety_horizon,
                 q_tolerance=args.q_tolerance,
-                q_tolerance_unit=args.q_tolerance_unit,
+                q_tolerance_ticks=args.q_tolerance_ticks,
                 log=stage,
                 **option_values(args, "samples", "seed"),
             )
@@ -299,7 +301,7 @@ def run(args: argparse.Namespace) -> int:
                 predictor=args.predictor,
                 safety_horizon_s=args.safety_horizon,
                 safety_q_tolerance=args.q_tolerance,
-                safety_q_tolerance_unit=args.q_tolerance_unit,
+                safety_q_tolerance_ticks=args.q_tolerance_ticks,
                 log=stage,
                 **options,
             )

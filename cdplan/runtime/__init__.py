@@ -45,7 +45,6 @@ from ._layout import write_observation as write_observation
 from ._model_spec import ARENA_GOAL_DISTANCE_M as ARENA_GOAL_DISTANCE_M
 from ._model_spec import FORMAT_VERSION as FORMAT_VERSION
 from ._model_spec import METADATA_KEY as METADATA_KEY
-from ._model_spec import Q_TOLERANCE_UNITS as Q_TOLERANCE_UNITS
 from ._model_spec import ModelSpec as ModelSpec
 from ._observation import OBSERVATION_FIELDS as OBSERVATION_FIELDS
 from ._observation import OBSERVATION_KEYS as OBSERVATION_KEYS

@@ -48,9 +48,9 @@ obstacle row for ``H`` seconds at constant velocities (``exporters/_safety.py``;
 Version 7 lets that block hold ``"q_tolerance": eps`` (>= 0; absent = 0): among the clear
 candidates whose q is within ``eps`` of the best clear q, the layer takes the one with the
 largest velocity component toward the goal (the goal-progress tie-break, docs/runtime.md).
-Version 8 lets it also hold ``"q_tolerance_unit": "q" | "ticks"`` (absent = ``"q"``): eps in
-units of q, or in ticks of delay, ``eps = k max(q*, 0) (1 - gamma^(dt v_pref))`` with ``q*``
-the best clear q (``exporters/_safety.py``).
+Version 8 lets it also hold ``"q_tolerance_ticks": K`` (>= 0; absent = 0): a tolerance in
+ticks of delay, ``K max(q*, 0) (1 - gamma^(dt v_pref))`` with ``q*`` the best clear q; the
+layer's eps is the larger of the two (``exporters/_safety.py``).
 
 Version 5 adds the optional ``ranges`` field ``"obstacle_distance_m": R_o`` (m > 0): obstacles
 whose centre and walls whose nearest point is farther than ``R_o`` from the robot are left out
@@ -84,8 +84,8 @@ nothing is left out.
   same commands as before.
 * **7**: the ``safety`` block may hold ``q_tolerance`` (above). Interface unchanged; a
   version-6 file has tolerance 0 (the best clear q) and gives the same commands as before.
-* **8**: the ``safety`` block may hold ``q_tolerance_unit`` (above). Interface unchanged; a
-  version-7 file has unit ``"q"`` and gives the same commands as before.
+* **8**: the ``safety`` block may hold ``q_tolerance_ticks`` (above). Interface unchanged; a
+  version-7 file has none (0) and gives the same commands as before.
 
 Graph inputs and outputs, their names, columns and frame: :mod:`cdplan.runtime._layout`.
 """
@@ -112,8 +112,6 @@ FORMAT_VERSION = 8
 KNOWN_FORMAT_VERSIONS = (1, 2, 3, 4, 5, 6, 7, 8)
 #: The safety rules this runtime knows (the ``safety`` block's ``rule``; the graph applies it).
 SAFETY_RULES = ("constant-velocity-contact",)
-#: Units of the safety layer's tie-break tolerance (format 8): q itself, or ticks of delay.
-Q_TOLERANCE_UNITS = ("q", "ticks")
 #: The wall encodings this runtime knows (the ``static_geometry`` block's ``walls``).
 WALL_ENCODINGS = ("nearest-point-rows",)
 #: The goal distance every arena-trained model saw: CrowdNav's robot starts at (0, -4) with the
@@ -231,16 +229,14 @@ def _safety(block: Any, version: int) -> dict[str, Any]:
     if not isinstance(block, dict):
         raise ValueError(f"{where}: expected dict, got {block!r}")
     known = ["rule", "horizon_s"] + (["q_tolerance"] if version >= 7 else [])
-    _only_known(block, known + (["q_tolerance_unit"] if version >= 8 else []), where)
+    _only_known(block, known + (["q_tolerance_ticks"] if version >= 8 else []), where)
     _one_of(block, "rule", SAFETY_RULES, where)
     out: dict[str, Any] = {
         "safety_horizon_s": float(_require(block, "horizon_s", (int, float), where))
     }
-    if "q_tolerance" in block:
-        out["safety_q_tolerance"] = float(_require(block, "q_tolerance", (int, float), where))
-    if "q_tolerance_unit" in block:
-        unit = _one_of(block, "q_tolerance_unit", Q_TOLERANCE_UNITS, where)
-        out["safety_q_tolerance_unit"] = unit
+    for key in ("q_tolerance", "q_tolerance_ticks"):
+        if key in block:
+            out[f"safety_{key}"] = float(_require(block, key, (int, float), where))
     return out
 
 
@@ -295,8 +291,9 @@ class ModelSpec:
     #: The safety layer's goal-progress tie-break: among clear candidates within this much of
     #: the best clear q, the one most toward the goal; 0 = the best clear q (format 6 files).
     safety_q_tolerance: float = 0.0
-    #: Unit of ``safety_q_tolerance``: ``"q"`` (format 7) or ``"ticks"`` of delay (format 8).
-    safety_q_tolerance_unit: str = "q"
+    #: The same tolerance in ticks of delay, ``K max(q*, 0) (1 - gamma^(dt v_pref))`` at the best
+    #: clear q ``q*`` (format 8); the layer's tolerance is the larger of the two. 0 = none.
+    safety_q_tolerance_ticks: float = 0.0
 
     def __post_init__(self) -> None:
         if self.wall_encoding not in WALL_ENCODINGS:
@@ -345,17 +342,13 @@ class ModelSpec:
         h = self.safety_horizon_s
         if h is not None and not (math.isfinite(h) and h > 0):
             raise ValueError(f"model spec: safety 'horizon_s' expected a number > 0 (s), got {h}")
-        tol = self.safety_q_tolerance
-        if not (math.isfinite(tol) and tol >= 0) or (tol > 0 and h is None):
-            raise ValueError(
-                "model spec: safety 'q_tolerance' expected a finite number >= 0 in a safety "
-                f"block, got {tol}"
-            )
-        if self.safety_q_tolerance_unit not in Q_TOLERANCE_UNITS:
-            raise ValueError(
-                f"model spec: safety 'q_tolerance_unit' expected one of "
-                f"{list(Q_TOLERANCE_UNITS)}, got {self.safety_q_tolerance_unit!r}"
-            )
+        for key in ("q_tolerance", "q_tolerance_ticks"):
+            tol = getattr(self, f"safety_{key}")
+            if not (math.isfinite(tol) and tol >= 0) or (tol > 0 and h is None):
+                raise ValueError(
+                    f"model spec: safety {key!r} expected a finite number >= 0 in a safety "
+                    f"block, got {tol}"
+                )
         k = self.fixed_obstacles
         if k is not None and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
             raise ValueError(
@@ -388,14 +381,14 @@ class ModelSpec:
         return OUTPUT_NAMES
 
     def with_safety(
-        self, horizon_s: float, q_tolerance: float = 0.0, q_tolerance_unit: str = "q"
+        self, horizon_s: float, q_tolerance: float = 0.0, q_tolerance_ticks: float = 0.0
     ) -> ModelSpec:
         """This spec with a safety layer of ``horizon_s`` seconds (and its tie-break)."""
         return dataclasses.replace(
             self,
             safety_horizon_s=float(horizon_s),
             safety_q_tolerance=float(q_tolerance),
-            safety_q_tolerance_unit=q_tolerance_unit,
+            safety_q_tolerance_ticks=float(q_tolerance_ticks),
         )
 
     def _safety_block(self) -> dict[str, Any]:
@@ -404,8 +397,8 @@ class ModelSpec:
         block: dict[str, Any] = {"rule": SAFETY_RULES[0], "horizon_s": self.safety_horizon_s}
         if self.safety_q_tolerance > 0:  # written only when set, as format 6 wrote the block
             block["q_tolerance"] = self.safety_q_tolerance
-        if self.safety_q_tolerance_unit != "q":  # format 8; unit "q" writes what format 7 did
-            block["q_tolerance_unit"] = self.safety_q_tolerance_unit
+        if self.safety_q_tolerance_ticks > 0:  # format 8; without it, what format 7 wrote
+            block["q_tolerance_ticks"] = self.safety_q_tolerance_ticks
         return {"safety": block}
 
     def to_dict(self) -> dict[str, Any]:

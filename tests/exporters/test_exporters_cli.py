@@ -212,11 +212,11 @@ def test_cdplan_export_adds_the_safety_layer_to_a_run_and_to_a_graph(
     ticks = tmp_path / "ticks.onnx"
     argv = ["export", str(plain), "-o", str(ticks), "--safety-horizon", "1", "--samples", "20"]
     report = cli_json(
-        [*argv, "--q-tolerance", "1", "--q-tolerance-unit", "ticks", "--json", str(report_path)],
+        [*argv, "--q-tolerance-ticks", "1", "--json", str(report_path)],
         report_path,
     )
-    assert report["ok"] and report["safety"]["q_tolerance_unit"] == "ticks"
-    assert Planner.load(ticks).spec.safety_q_tolerance_unit == "ticks"
+    assert report["ok"] and report["safety"]["q_tolerance_ticks"] == 1.0
+    assert Planner.load(ticks).spec.safety_q_tolerance_ticks == 1.0
     assert "ticks of delay" in capsys.readouterr().out
 
 
@@ -230,8 +230,8 @@ def test_cdplan_export_adds_the_safety_layer_to_a_run_and_to_a_graph(
         (["--q-tolerance", "0.01"], "--q-tolerance: the tie-break is part of the safety layer"),
         (["--safety-horizon", "1", "--q-tolerance", "-1"], "--q-tolerance: expected a number >= 0"),
         (
-            ["--safety-horizon", "1", "--q-tolerance-unit", "ticks"],
-            "--q-tolerance-unit: only with a tie-break; add --q-tolerance EPS",
+            ["--q-tolerance-ticks", "1"],
+            "--q-tolerance-ticks: the tie-break is part of the safety layer",
         ),
     ],
 )

@@ -131,11 +131,12 @@ def test_the_tie_break_takes_the_clear_candidate_most_toward_the_goal_near_the_b
     assert checked >= 100 and changed >= 50  # the tie-break decides in most scenes
 
 
-def test_a_tolerance_in_ticks_scales_with_the_best_clear_q_and_v_pref():
-    # eps = k max(q*, 0) (1 - gamma^(dt v_pref)): the value of k ticks of delay at the best
-    # clear q; so in q units it is k ticks near the goal (q* ~ 1) and far from it (q* ~ 0.1)
+@pytest.mark.parametrize("q_tol", [0.0, 0.004])
+def test_a_tolerance_in_ticks_scales_with_the_best_clear_q_and_v_pref(q_tol):
+    # eps = max(q_tol, k max(q*, 0) (1 - gamma^(dt v_pref))): k ticks of delay at the best
+    # clear q, so in q units it is k ticks near the goal (q* ~ 1) and far from it (q* ~ 0.1)
     k, dt, gamma = 1.5, 0.25, 0.9
-    graph = _layer_graph(HORIZON, 17, k, q_tolerance_unit="ticks", dt=dt, gamma=gamma)
+    graph = _layer_graph(HORIZON, 17, q_tol, q_tolerance_ticks=k, dt=dt, gamma=gamma)
     sess = ort.InferenceSession(graph.SerializeToString(), providers=["CPUExecutionProvider"])
     rng = np.random.default_rng(5)
     checked = changed = 0
@@ -150,7 +151,7 @@ def test_a_tolerance_in_ticks_scales_with_the_best_clear_q_and_v_pref():
         if not np.array_equal(safe, np.isinf(hi)) or not safe.any():
             continue
         best = float(np.max(q[safe]))
-        eps = k * max(best, 0.0) * (1 - gamma ** (dt * float(robot[6])))
+        eps = max(q_tol, k * max(best, 0.0) * (1 - gamma ** (dt * float(robot[6]))))
         gap = q - (best - eps)
         if np.any(np.abs(gap[safe]) < 1e-6):
             continue
@@ -346,27 +347,28 @@ def test_splicing_the_bundled_layer_again_gives_the_bundled_graph(tmp_path):
         np.testing.assert_array_equal(onnx.numpy_helper.to_array(init), weights[init.name])
 
 
-def test_the_tolerance_unit_is_format_8_and_checked(tmp_path):
+def test_the_tolerance_in_ticks_is_format_8_and_checked(tmp_path):
     spec = add_safety(
-        PLAIN, tmp_path / "ticks.onnx", horizon_s=1.5, q_tolerance=1.0, q_tolerance_unit="ticks"
+        PLAIN, tmp_path / "ticks.onnx", horizon_s=1.5, q_tolerance=0.01, q_tolerance_ticks=1.0
     )
-    assert (spec.safety_q_tolerance, spec.safety_q_tolerance_unit) == (1.0, "ticks")
+    assert (spec.safety_q_tolerance, spec.safety_q_tolerance_ticks) == (0.01, 1.0)
     d = json.loads(onnx.load(str(tmp_path / "ticks.onnx")).metadata_props[-1].value)
-    assert d["format_version"] == 8 and d["safety"]["q_tolerance_unit"] == "ticks"
+    assert d["format_version"] == 8 and d["safety"]["q_tolerance_ticks"] == 1.0
     assert Planner.load(tmp_path / "ticks.onnx").spec == spec
-    assert "within 1 ticks of delay" in onnx.load(str(tmp_path / "ticks.onnx")).doc_string
-    # unit "q" writes the format-7 block, so those files read the same in either version
-    q_unit = json.loads(spec.with_safety(1.5, 0.01).to_json())["safety"]
-    assert "q_tolerance_unit" not in q_unit
-    with pytest.raises(ValueError, match=re.escape("unknown fields ['q_tolerance_unit']")):
+    doc = onnx.load(str(tmp_path / "ticks.onnx")).doc_string
+    assert "tie-break within the larger of 0.01 of q and 1 ticks of delay" in doc
+    # without ticks the block is what format 7 wrote, so those files read the same in either
+    assert "q_tolerance_ticks" not in json.loads(spec.with_safety(1.5, 0.01).to_json())["safety"]
+    with pytest.raises(ValueError, match=re.escape("unknown fields ['q_tolerance_ticks']")):
         ModelSpec.from_dict({**d, "format_version": 7})
-    bad = {**d, "safety": {**d["safety"], "q_tolerance_unit": "seconds"}}
-    with pytest.raises(ValueError, match=re.escape("field 'q_tolerance_unit' expected one of")):
+    bad = {**d, "safety": {**d["safety"], "q_tolerance_ticks": -1}}
+    with pytest.raises(ValueError, match=re.escape("safety 'q_tolerance_ticks' expected a finite")):
         ModelSpec.from_dict(bad)
-    with pytest.raises(ValueError, match=re.escape("safety 'q_tolerance_unit' expected one of")):
-        dataclasses.replace(spec, safety_q_tolerance_unit="meters")
-    with pytest.raises(ValueError, match=re.escape("q tolerance unit: expected one of q, ticks")):
-        add_safety(PLAIN, tmp_path / "x.onnx", horizon_s=1.0, q_tolerance=1, q_tolerance_unit="s")
+    plain = Planner.load(PLAIN).spec
+    with pytest.raises(ValueError, match=re.escape("safety 'q_tolerance_ticks' expected a finite")):
+        dataclasses.replace(plain, safety_q_tolerance_ticks=1.0)  # no layer
+    with pytest.raises(ValueError, match="q tolerance in ticks: expected a finite number >= 0"):
+        add_safety(PLAIN, tmp_path / "x.onnx", horizon_s=1.0, q_tolerance_ticks=float("nan"))
     assert not (tmp_path / "x.onnx").exists()
 
 

@@ -38,4 +38,10 @@ def test_safety_horizon_rows_per_horizon_on_validation_cases(tmp_path, capsys):
     rows = json.loads(out.read_text())["rows"]
     assert [(r["horizon_s"], r["q_tolerance"]) for r in rows] == [(0, 0), (1, 0), (1, 0.01)]
     assert rows[2]["families"][0]["success"] == 1.0  # an empty open space: straight there
+    ticks = ["--q-tolerances", "0", "--q-tolerances-ticks", "1", "--horizons", "1"]
+    assert (
+        tool.main([*argv, *ticks, "--cases", "1", "--entries", "open 0", "--json", str(out)]) == 0
+    )
+    (row,) = json.loads(out.read_text())["rows"]
+    assert (row["q_tolerance"], row["q_tolerance_ticks"]) == (0, 1)
     assert tool.main(["--entries", "nowhere", "--cases", "1"]) == 2
