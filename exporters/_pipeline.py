@@ -18,7 +18,7 @@ from cdplan.files import sha256_file
 from ._onnx import export_onnx
 from ._parity import compare, onnx_runner, verify_parity
 from ._quantize import quantize_int8
-from ._safety import add_safety, check_horizon, check_q_tolerance
+from ._safety import add_safety, check_horizon, check_q_tolerances
 from ._samples import Sample, random_samples, sim_samples
 from ._speed import step_latency_ms
 
@@ -188,8 +188,7 @@ def export_safety(
     from cdplan.runtime import Planner
 
     check_horizon(horizon_s)
-    check_q_tolerance(q_tolerance)
-    check_q_tolerance(q_tolerance_ticks, "q tolerance in ticks")
+    check_q_tolerances(q_tolerance, q_tolerance_ticks)
     if samples < 1:
         raise ValueError(f"samples: expected >= 1, got {samples}")
     spec = Planner.load(source).spec
@@ -281,13 +280,10 @@ def export_run(
         )
     if safety_horizon_s is not None:
         check_horizon(safety_horizon_s)
-    tolerances = {
-        "safety_q_tolerance": check_q_tolerance(safety_q_tolerance),
-        "safety_q_tolerance_ticks": check_q_tolerance(
-            safety_q_tolerance_ticks, "q tolerance in ticks"
-        ),
-    }
-    for name, tol in tolerances.items():
+    tolerances = check_q_tolerances(safety_q_tolerance, safety_q_tolerance_ticks)
+    for name, tol in zip(
+        ("safety_q_tolerance", "safety_q_tolerance_ticks"), tolerances, strict=True
+    ):
         if tol > 0 and safety_horizon_s is None:
             raise ValueError(f"{name}: the tie-break is part of the safety layer; give a horizon")
     checkpoint = resolve_checkpoint(source)

@@ -83,13 +83,13 @@ def _torch_layer() -> Any:
 
         unit_actions: torch.Tensor
 
-        def __init__(self, horizon_s: float, q_tol: float, ticks: float, dt: float, gamma: float):
+        def __init__(self, horizon_s: float, q_tol: float, ticks: float, log_gamma_dt: float):
             super().__init__()
             self.horizon_s = float(horizon_s)
             self.q_tolerance = float(q_tol)
             self.q_tolerance_ticks = float(ticks)
-            # ln(gamma) per second of travel at v_pref: one tick's delay costs 1 - exp(dt v ln g)
-            self.log_gamma_dt = float(dt) * math.log(float(gamma))
+            # dt ln(gamma): one tick's delay at v_pref costs 1 - exp(dt v_pref ln gamma)
+            self.log_gamma_dt = log_gamma_dt
             self.register_buffer(
                 "unit_actions", torch.as_tensor(unit_action_set(), dtype=torch.float32)
             )
@@ -158,16 +158,20 @@ def safety_layer(
     q_tolerance: float = 0.0,
     *,
     q_tolerance_ticks: float = 0.0,
-    dt: float = 0.25,
-    gamma: float = 0.9,
+    dt: float | None = None,
+    gamma: float | None = None,
 ) -> Any:
     """The torch :class:`SafetyLayer` for ``horizon_s`` (s, finite, > 0) and the tie-break's
     tolerances (finite, >= 0; 0 = none): ``q_tolerance`` in units of q, ``q_tolerance_ticks``
-    in ticks of delay (which use the planner's tick ``dt`` (s) and discount ``gamma``)."""
+    in ticks of delay, which needs the planner's tick ``dt`` (s) and discount ``gamma``."""
     check_horizon(horizon_s)
-    check_q_tolerance(q_tolerance)
-    check_q_tolerance(q_tolerance_ticks, "q tolerance in ticks")
-    return _torch_layer()(horizon_s, q_tolerance, q_tolerance_ticks, dt, gamma)
+    _, ticks = check_q_tolerances(q_tolerance, q_tolerance_ticks)
+    log_gamma_dt = 0.0  # only read with ticks
+    if ticks > 0:
+        if dt is None or gamma is None:
+            raise ValueError("q tolerance in ticks: needs the planner's dt and gamma")
+        log_gamma_dt = float(dt) * math.log(float(gamma))
+    return _torch_layer()(horizon_s, q_tolerance, q_tolerance_ticks, log_gamma_dt)
 
 
 def check_horizon(horizon_s: float) -> float:
@@ -191,12 +195,16 @@ def describe_safety_layer(
     return f"horizon {horizon_s:g} s{tie}"
 
 
-def check_q_tolerance(q_tolerance: float, name: str = "q tolerance") -> float:
-    """``q_tolerance`` as a float; ``ValueError`` (naming ``name``) unless it is finite, >= 0."""
-    tol = float(q_tolerance)
-    if not (math.isfinite(tol) and tol >= 0):
-        raise ValueError(f"{name}: expected a finite number >= 0, got {q_tolerance}")
-    return tol
+def check_q_tolerances(q_tolerance: float, q_tolerance_ticks: float) -> tuple[float, float]:
+    """The tie-break's two tolerances (in q, in ticks of delay) as floats; ``ValueError``
+    naming the one that is not a finite number >= 0."""
+    out = []
+    for name, value in (("q tolerance", q_tolerance), ("q tolerance in ticks", q_tolerance_ticks)):
+        tol = float(value)
+        if not (math.isfinite(tol) and tol >= 0):
+            raise ValueError(f"{name}: expected a finite number >= 0, got {value}")
+        out.append(tol)
+    return out[0], out[1]
 
 
 def _layer_graph(horizon_s: float, opset: int, q_tolerance: float = 0.0, **tie: Any) -> Any:
@@ -253,8 +261,7 @@ def add_safety_layer(
     import onnx
 
     horizon = check_horizon(horizon_s)
-    tolerance = check_q_tolerance(q_tolerance)
-    ticks = check_q_tolerance(q_tolerance_ticks, "q tolerance in ticks")
+    tolerance, ticks = check_q_tolerances(q_tolerance, q_tolerance_ticks)
     meta = {p.key: p.value for p in model.metadata_props}
     if METADATA_KEY not in meta:
         raise ValueError(f"model: no {METADATA_KEY!r} metadata; not a cdplan planner graph")
