@@ -40,6 +40,12 @@ SPLIT_IDS = {"train": 0, "val": 1, "test": 2}
 ObstacleCount = int | tuple[int, int]
 
 _MAX_TRIES = 100_000
+#: Draws of a whole case whose placement jammed (every spot blocked for ``_MAX_TRIES`` tries).
+_MAX_DRAWS = 5
+
+
+class _Jam(ValueError):
+    """One placement found no free spot in ``_MAX_TRIES`` tries: the case is drawn again."""
 
 
 def check_scenario(scenario: str) -> str:
@@ -375,8 +381,28 @@ def sample_case(
     low, high = check_obstacles(obstacles)
     cfg = SpawnConfig.build(spawn, **options)
     n = low if low == high else int(rng.integers(low, high + 1))
-    if scenario in GEOMETRY_SCENARIOS:
-        return _sample_geometry(rng, scenario, n, cfg, origin)
+    # CrowdNav's spawner retries forever; a dense crowd can leave no free spot at all. Such a
+    # draw is discarded and the case drawn again from the same stream (same count), so a case
+    # that placed on its first draw is exactly what it always was.
+    draw = _sample_geometry if scenario in GEOMETRY_SCENARIOS else _sample_crowd
+    jam = ""
+    for _ in range(_MAX_DRAWS):
+        try:
+            return draw(rng, scenario, n, cfg, origin)
+        except _Jam as exc:
+            jam = str(exc)
+    raise ValueError(f"{jam} ({_MAX_DRAWS} draws of the case, {_MAX_TRIES} tries per placement)")
+
+
+def _sample_crowd(
+    rng: np.random.Generator,
+    scenario: str,
+    n: int,
+    cfg: SpawnConfig,
+    origin: dict[str, Any] | None,
+) -> Case:
+    """circle-crossing, square-crossing and long-route with ``n`` pedestrians (per patch):
+    :func:`sample_case`'s docstring; raises :class:`_Jam` when a placement finds no spot."""
     if scenario == "long-route":
         heading = rng.random() * math.pi * 2
         u = (math.cos(heading), math.sin(heading))
@@ -417,7 +443,7 @@ def sample_case(
             py = cy + cfg.circle_radius * math.sin(angle) + (rand() - 0.5) * cfg.obstacle_v_pref
             if clear_of(px, py, pos) and clear_of(px, py, goals):
                 return px, py, cx - (px - cx), cy - (py - cy)
-        raise ValueError(f"obstacles: cannot place {n} obstacles in {scenario}")
+        raise _Jam(f"obstacles: cannot place {n} obstacles in {scenario}")
 
     def square_crossing() -> tuple[float, float, float, float]:
         sign = -1.0 if rand() > 0.5 else 1.0
@@ -428,13 +454,13 @@ def sample_case(
             if clear_of(px, py, pos):
                 break
         else:
-            raise ValueError(f"obstacles: cannot place {n} obstacles in {scenario}")
+            raise _Jam(f"obstacles: cannot place {n} obstacles in {scenario}")
         for _try in range(_MAX_TRIES):
             gx = rand() * width * 0.5 * -sign
             gy = (rand() - 0.5) * width
             if clear_of(gx, gy, goals):
                 return px, py, gx, gy
-        raise ValueError(f"obstacles: cannot place {n} obstacle goals in {scenario}")
+        raise _Jam(f"obstacles: cannot place {n} obstacle goals in {scenario}")
 
     for cx, cy in centres:
         for _ in range(n):
@@ -532,7 +558,7 @@ def _sample_geometry(
                     pillars.append((x, y, r))
                     break
             else:
-                raise ValueError(f"pillars: cannot place {cfg.pillars} pillars in {scenario}")
+                raise _Jam(f"pillars: cannot place {cfg.pillars} pillars in {scenario}")
     pos, goals, radii = [(-half, 0.0)], [(half, 0.0)], [cfg.robot_radius]
 
     def free(x: float, y: float, points: list[tuple[float, float]]) -> bool:
@@ -579,7 +605,7 @@ def _sample_geometry(
             if free(px, py, pos) and free(px, py, goals) and free(gx, gy, goals):
                 break
         else:
-            raise ValueError(f"obstacles: cannot place {n} obstacles in {scenario}")
+            raise _Jam(f"obstacles: cannot place {n} obstacles in {scenario}")
         if standing:
             last_standing = (px, py)
         pos.append((px, py))

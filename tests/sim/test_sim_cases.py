@@ -100,3 +100,28 @@ def test_radius_and_v_pref_options_reach_the_case():
     obs, _ = env.reset(seed=0)
     np.testing.assert_allclose(obs["obstacles"][:, 4], 0.4, atol=1e-7)
     np.testing.assert_allclose(obs["v_pref"], [0.8], atol=1e-7)
+
+
+def test_a_jammed_crowd_is_drawn_again_from_its_own_stream():
+    # Case 300031 of the test split under seed 1 draws 20 pedestrians for circle-crossing, and
+    # its first draw leaves no free spot for the last one (CrowdNav's spawner would loop
+    # forever): the case is drawn again from the same stream, with the same count.
+    (case,) = make_cases("circle-crossing", 1, (11, 20), "test", 1, start=300031)
+    assert case.n_obstacles == 20
+    assert make_cases("circle-crossing", 1, (11, 20), "test", 1, start=300031) == [case]
+    starts = [case.robot_start, *case.obstacle_starts]
+    goals = [case.robot_goal, *case.obstacle_goals]
+    for i, j in itertools.combinations(range(21), 2):
+        assert _dist(starts[j], starts[i]) >= MIN_SEP
+        assert _dist(starts[j], goals[i]) >= MIN_SEP
+
+
+def test_a_crowd_that_never_fits_is_refused_with_the_count():
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            "obstacles: cannot place 30 obstacles in circle-crossing (5 draws of the case, "
+            "100000 tries per placement)"
+        ),
+    ):
+        sample_case(np.random.default_rng(0), "circle-crossing", 30)
