@@ -2,13 +2,16 @@
 
 ``tests/runtime/test_runtime_golden.py`` replays these ticks through ``Planner.step`` (reset at
 each episode start) and requires the same action and velocity on every tick and q within 1e-5,
-so a refactor of the runtime cannot silently change a decision of a shipped model. Three
+so a refactor of the runtime cannot silently change a decision of a shipped model. Five
 fixtures exist:
 
 * ``tests/runtime/data/golden_bundled.npz``: the bundled planners of today (scenario mix with
   the 1.5 s safety layer and its tie-break, spec format 7, walls), recorded with
   ``python tools/record_golden.py``;
-* ``tests/runtime/data/mix3-safety1/golden.npz``: the planners bundled before them (the
+* ``tests/runtime/data/mix4-tie01/golden.npz``: ``golden_bundled.npz`` as recorded in
+  session 15, kept with the causal file it pinned (``tests/runtime/data/mix4-tie01/
+  cd-lstm-rl.onnx``, the ``mix4`` network at 8000 episodes, bundled in sessions 15-17);
+* ``tests/runtime/data/mix3-safety1/golden.npz``: the planners bundled before those (the
   ``mix3`` networks with the 1 s layer, spec format 6), recorded the same way when bundled;
 * ``tests/runtime/data/mix3/golden.npz``: the same planners before the safety layer
   (``tests/runtime/data/mix3/*.onnx``), recorded the same way when they were bundled;

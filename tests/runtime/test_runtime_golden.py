@@ -1,12 +1,16 @@
 """Shipped planners' decisions on recorded simulator ticks are pinned (golden fixtures).
 
-Four fixtures, all written by ``tools/record_golden.py`` (its docstring has the layout):
+Five fixtures, all written by ``tools/record_golden.py`` (its docstring has the layout):
 
 * ``data/golden_bundled.npz``: the bundled planners (scenario mix with the 1.5 s safety layer
   and its goal-progress tie-break, spec format 7): 13 seeded episodes, circle-crossing at 0..10
   obstacles and one each of open, pillars, corridor and doorway (walls). Replaying them through
   ``Planner.step`` (reset at each episode start) must give the same action and velocity on
   every tick and q within 1e-5.
+* ``data/mix4-tie01/golden.npz``: the causal planner bundled in sessions 15-17 (the ``mix4``
+  network at 8000 episodes with the same layer, the file ``data/mix4-tie01/cd-lstm-rl.onnx``),
+  recorded the same way when it was bundled: it must still load by path and decide as
+  recorded (its ``lstm-rl`` keys are today's bundled non-causal file, pinned above).
 * ``data/mix3-safety1/golden.npz``: the planners bundled in sessions 13-14 (the ``mix3``
   networks with the 1 s layer, spec format 6, the files ``data/mix3-safety1/*.onnx``),
   recorded the same way: they must still load by path and decide as recorded.
@@ -37,6 +41,7 @@ BUNDLED_FIXTURE = DATA / "golden_bundled.npz"
 ARENA_FIXTURE = DATA / "arena" / "golden.npz"
 MIX3_FIXTURE = DATA / "mix3" / "golden.npz"
 MIX3_SAFETY1_FIXTURE = DATA / "mix3-safety1" / "golden.npz"
+MIX4_TIE01_FIXTURE = DATA / "mix4-tie01" / "golden.npz"
 MODELS = ("cd-lstm-rl", "lstm-rl")
 
 
@@ -87,7 +92,13 @@ def assert_replays(planner: Planner, model: str, fixture: Path) -> None:
 
 
 def test_fixtures_cover_open_space_crowds_and_walls():
-    for path in (BUNDLED_FIXTURE, ARENA_FIXTURE, MIX3_FIXTURE, MIX3_SAFETY1_FIXTURE):
+    for path in (
+        BUNDLED_FIXTURE,
+        ARENA_FIXTURE,
+        MIX3_FIXTURE,
+        MIX3_SAFETY1_FIXTURE,
+        MIX4_TIE01_FIXTURE,
+    ):
         d, obs = golden_ticks(path)
         counts = {o.n_obstacles for o in obs}
         assert 0 in counts and 10 in counts and len(obs) >= 300
@@ -122,6 +133,13 @@ def test_files_with_the_1s_layer_load_by_path_and_decide_as_recorded(model):
     planner = Planner.load(DATA / "mix3-safety1" / f"{model}.onnx")
     assert planner.spec.safety_horizon_s == 1.0 and planner.spec.safety_q_tolerance == 0
     assert_replays(planner, model, MIX3_SAFETY1_FIXTURE)
+
+
+def test_the_causal_file_of_sessions_15_17_loads_by_path_and_decides_as_recorded():
+    planner = Planner.load(DATA / "mix4-tie01" / "cd-lstm-rl.onnx")
+    assert planner.spec.safety_horizon_s == 1.5 and planner.spec.safety_q_tolerance == 0.01
+    assert planner.spec.training["config"]["rl_episodes"] == 8000
+    assert_replays(planner, "cd-lstm-rl", MIX4_TIE01_FIXTURE)
 
 
 def test_bundled_step_replays_the_recorded_decisions(bundled):
