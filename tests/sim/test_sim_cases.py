@@ -18,6 +18,16 @@ def _dist(a, b):
     return math.hypot(a[0] - b[0], a[1] - b[1])
 
 
+def _assert_circle_crossing_separation(case):
+    """Each new agent vs every earlier agent's position and goal (both directions for
+    obstacle pairs, since goals are the mirrored starts)."""
+    starts = [case.robot_start, *case.obstacle_starts]
+    goals = [case.robot_goal, *case.obstacle_goals]
+    for i, j in itertools.combinations(range(case.n_obstacles + 1), 2):
+        assert _dist(starts[j], starts[i]) >= MIN_SEP
+        assert _dist(starts[j], goals[i]) >= MIN_SEP
+
+
 @pytest.mark.parametrize("n", [5, 10])
 def test_circle_crossing_geometry(n):
     for case in make_cases("circle-crossing", 50, n, "test", 0):
@@ -27,13 +37,7 @@ def test_circle_crossing_geometry(n):
             # radius 4 plus noise U(-0.5, 0.5) per axis
             assert 4 - 0.5 * math.sqrt(2) - 1e-9 <= math.hypot(*p) <= 4 + 0.5 * math.sqrt(2) + 1e-9
             assert g == (-p[0], -p[1])  # goal opposite
-        starts = [case.robot_start, *case.obstacle_starts]
-        goals = [case.robot_goal, *case.obstacle_goals]
-        # each new agent vs every earlier agent's position and goal (both directions for
-        # obstacle pairs, since goals are the mirrored starts)
-        for i, j in itertools.combinations(range(n + 1), 2):
-            assert _dist(starts[j], starts[i]) >= MIN_SEP
-            assert _dist(starts[j], goals[i]) >= MIN_SEP
+        _assert_circle_crossing_separation(case)
 
 
 def test_square_crossing_geometry():
@@ -109,11 +113,7 @@ def test_a_jammed_crowd_is_drawn_again_from_its_own_stream():
     (case,) = make_cases("circle-crossing", 1, (11, 20), "test", 1, start=300031)
     assert case.n_obstacles == 20
     assert make_cases("circle-crossing", 1, (11, 20), "test", 1, start=300031) == [case]
-    starts = [case.robot_start, *case.obstacle_starts]
-    goals = [case.robot_goal, *case.obstacle_goals]
-    for i, j in itertools.combinations(range(21), 2):
-        assert _dist(starts[j], starts[i]) >= MIN_SEP
-        assert _dist(starts[j], goals[i]) >= MIN_SEP
+    _assert_circle_crossing_separation(case)
 
 
 def test_a_crowd_that_never_fits_is_refused_with_the_count():
