@@ -8,7 +8,6 @@ the :class:`cdplan.runtime.ModelSpec` JSON. Nothing of the decision is re-implem
 from __future__ import annotations
 
 import datetime as _dt
-import io
 import os
 import warnings
 from collections.abc import Mapping
@@ -27,12 +26,7 @@ from cdplan.runtime import (
     StateSpec,
     WallRows,
     graph_input_names,
-    lag_suffix,
 )
-
-#: Shapes of the example inputs used for tracing; not 0/1 so nothing gets specialised on them.
-_TRACE_BATCH = 2
-_TRACE_ROWS = 3
 
 
 def module_spec(module: Any) -> dict[str, Any]:
@@ -81,42 +75,6 @@ def module_reward(module: Any) -> RewardConstants:
             f"module.reward: expected a cdplan.runtime.RewardConstants, got {reward!r}"
         )
     return reward
-
-
-def example_inputs(spec: StateSpec, *, batch: int, rows: int, seed: int = 0) -> tuple:
-    """Plausible random inputs (torch tensors) in graph-input order, for tracing and smoke runs."""
-    import torch
-
-    g = torch.Generator().manual_seed(seed)
-
-    def robot() -> torch.Tensor:
-        r = torch.rand(batch, 8, generator=g) * 8.0 - 4.0
-        r[:, 6] = 1.0  # v_pref
-        r[:, 7] = 0.3  # radius
-        return r
-
-    def obstacles() -> tuple[torch.Tensor, torch.Tensor]:
-        o = torch.rand(batch, rows, 5, generator=g) * 8.0 - 4.0
-        o[..., 4] = 0.3
-        return o, torch.ones(batch, rows)
-
-    args: list[torch.Tensor] = [robot(), *obstacles()]
-    for _ in spec.history_obs_lags:
-        args += [robot(), *obstacles()]
-    for _ in spec.history_action_lags:
-        args.append(torch.rand(batch, 2, generator=g) - 0.5)
-    return tuple(args)
-
-
-def _dynamic_axes(spec: StateSpec, fixed_obstacles: int | None) -> dict[str, dict[int, str]]:
-    axes: dict[str, dict[int, str]] = {name: {0: "batch"} for name in graph_input_names(spec)}
-    if fixed_obstacles is None:
-        for suffix in ("", *map(lag_suffix, spec.history_obs_lags)):
-            for name in ("obstacles", "obstacle_mask"):
-                axes[name + suffix][1] = "n_obstacles" + suffix
-    for name in OUTPUT_NAMES:
-        axes[name] = {0: "batch"}
-    return axes
 
 
 def _optimize(model: Any) -> Any:
@@ -187,7 +145,6 @@ def export_onnx(
     written into ``metadata_props[`` :data:`~cdplan.runtime.METADATA_KEY` ``]``.
     """
     import onnx
-    import torch
 
     if opset < 17:
         raise ValueError(f"opset: expected >= 17, got {opset}")
@@ -238,32 +195,10 @@ def export_onnx(
         wall_points=walls.points,
         wall_spacing=walls.spacing,
     )
-    rows = fixed_obstacles if fixed_obstacles is not None else _TRACE_ROWS
-    args = example_inputs(spec.state, batch=_TRACE_BATCH, rows=rows)
-    was_training = module.training
-    module.eval()
-    buf = io.BytesIO()
-    try:
-        with torch.no_grad(), warnings.catch_warnings():
-            # The legacy exporter warns about its own deprecation and about LSTM batch sizes
-            # (our LSTM states are created inside the graph from the batch size, so it is safe).
-            warnings.simplefilter("ignore")
-            torch.onnx.export(
-                module,
-                args,
-                # The TorchScript exporter (dynamo=False) writes to a file-like object; torch's
-                # annotation of ``f`` lists only paths (the dynamo exporter's contract).
-                buf,  # pyright: ignore[reportArgumentType]
-                input_names=list(spec.input_names),
-                output_names=list(OUTPUT_NAMES),
-                dynamic_axes=_dynamic_axes(spec.state, fixed_obstacles),
-                opset_version=opset,
-                do_constant_folding=True,
-                dynamo=False,
-            )
-    finally:
-        module.train(was_training)
-    model = onnx.load_from_string(buf.getvalue())
+    from cdplan.train.tracing import trace_module
+
+    graph = trace_module(module, opset=opset, fixed_obstacles=fixed_obstacles)
+    model = onnx.load_from_string(graph)
     traced = tuple(i.name for i in model.graph.input)
     if traced != spec.input_names:
         unused = [n for n in spec.input_names if n not in traced]

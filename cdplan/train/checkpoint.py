@@ -107,6 +107,12 @@ def load_decision_module(path: str | os.PathLike) -> DecisionModule:
     d = load_payload(p)
     if "module" not in d:
         raise ValueError(f"path: {str(p)!r} holds no decision module (no 'module' entry)")
+    return module_from_payload(d)
+
+
+def module_from_payload(d: dict[str, Any]) -> DecisionModule:
+    """The :class:`DecisionModule` (eval mode) of a :func:`model_payload` dict (or a checkpoint's,
+    which holds the same entries), with its learned look-ahead model when it has one."""
     m = d["module"]
     module = DecisionModule(
         backbone=m["backbone"],

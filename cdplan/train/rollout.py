@@ -25,6 +25,8 @@ from .decision import DecisionModule
 if TYPE_CHECKING:
     from cdplan.sim import ORCAPolicy
 
+    from .session import SessionDecision
+
 
 @dataclass
 class EpisodeResult:
@@ -89,6 +91,7 @@ def run_group(
     generator: torch.Generator | None = None,
     record: bool = True,
     oracle: bool = False,
+    session: SessionDecision | None = None,
 ) -> list[EpisodeResult]:
     """Run ``len(cases)`` episodes (<= ``len(envs)``) together to their ends.
 
@@ -97,6 +100,8 @@ def run_group(
     ``record``: keep the causal states (training); validation passes False.
     ``oracle``: the module's look-ahead gets the obstacles' true next velocities
     (:func:`next_obstacle_velocities`) instead of assuming constant velocity.
+    ``session``: ``module``'s decision as an onnxruntime session (:mod:`cdplan.train.session`,
+    the trainer's ``onnx_rollouts``), used for every decision but the oracle's.
     """
     if (module is None) == (demonstrator is None):
         raise ValueError("run_group: pass exactly one of module or demonstrator")
@@ -136,7 +141,14 @@ def run_group(
                 bufs[i].begin(obs[i])
         if module is not None:
             nxt = next_obstacle_velocities([envs[i] for i in active], m_max) if oracle else None
-            vels = _decide(module, [obs[i] for i in active], [bufs[i] for i in active], m_max, nxt)
+            vels = _decide(
+                module,
+                [obs[i] for i in active],
+                [bufs[i] for i in active],
+                m_max,
+                nxt,
+                session=None if oracle else session,
+            )
             if epsilons is not None:
                 u = torch.rand(len(active), generator=generator)
                 rand_a = torch.randint(0, N_ACTIONS, (len(active),), generator=generator)
@@ -198,14 +210,25 @@ def next_obstacle_velocities(envs: Sequence, m_max: int) -> torch.Tensor:
 
 @torch.no_grad()
 def _decide(
-    module: DecisionModule, obs_list, bufs, m_max: int, next_vel: torch.Tensor | None = None
+    module: DecisionModule,
+    obs_list,
+    bufs,
+    m_max: int,
+    next_vel: torch.Tensor | None = None,
+    *,
+    session: SessionDecision | None = None,
 ) -> np.ndarray:
     """Greedy velocities [n, 2] (float64, world frame) for a batch of observations: the
     module's ``velocity`` output, packed exactly as :class:`cdplan.runtime.Planner` packs
-    (``next_vel``: the oracle look-ahead's next obstacle velocities, or None)."""
+    (``next_vel``: the oracle look-ahead's next obstacle velocities, or None; ``session``: run
+    the module's graph in onnxruntime instead, never with ``next_vel``)."""
     feed = pack_inputs(
         module.spec, obs_list, histories=bufs, rows=m_max, wall_rows=module.wall_rows
     )
+    if session is not None:
+        if next_vel is not None:
+            raise ValueError("session: the graph has no oracle look-ahead; decide in torch")
+        return session.velocities(feed).astype(np.float64)
     inputs = (torch.from_numpy(x) for x in feed.values())
     _, _, velocity = module.decide(*inputs, next_obstacle_velocity=next_vel)
     return velocity.numpy().astype(np.float64)

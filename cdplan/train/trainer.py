@@ -54,6 +54,8 @@ from .features import ROW_FEATURE_DIM, RPART_V_PREF
 from .mix import training_cases
 from .replay import ReplayMemory, prepare_raw, prepared_value_input, stack_raw
 from .rollout import EpisodeResult, make_envs, run_group
+from .session import SessionDecision
+from .validation import ValidationWorkers, run_block, validation_blocks
 
 CSV_COLUMNS: tuple[str, ...] = (
     "phase",
@@ -135,6 +137,14 @@ class _Run:
             # skip the LSTM's padding steps in every eager pass: the same function with the
             # work of the real rows only (docs/training.md, "Speed")
             self.value.encoder.packed = True
+        #: the module's decision in onnxruntime for the episodes (``onnx_rollouts``), or None
+        self.session = (
+            SessionDecision(self.module, threads=torch.get_num_threads())
+            if cfg.onnx_rollouts
+            else None
+        )
+        #: worker processes of the validations (``val_workers`` > 1), started by the first
+        self.val_workers: ValidationWorkers | None = None
         self.target = copy.deepcopy(self.value)
         self.gen = torch.Generator().manual_seed(cfg.seed)
         spec = self.module.spec
@@ -349,19 +359,17 @@ class _Run:
     def validate(self, n_cases: int) -> dict[str, Any]:
         """Greedy episodes on the first ``n_cases`` validation cases; logs a ``val`` row."""
         cfg = self.cfg
-        cases = training_cases(cfg, "val", 0, n_cases)
+        blocks = validation_blocks(n_cases, cfg.parallel_envs, cfg.val_workers)
+        others = None
+        if len(blocks) > 1:  # the other blocks in worker processes, from the same weights
+            if self.val_workers is None:
+                self.val_workers = ValidationWorkers(cfg, cfg.val_workers)
+            others = self.val_workers.run(model_payload(self.module, None), blocks[1:])
         results: list[EpisodeResult] = []
-        k = cfg.parallel_envs
-        for start in range(0, len(cases), k):
-            part = cases[start : start + k]
-            results += run_group(
-                self.envs,
-                part,
-                range(start, start + len(part)),
-                cfg,
-                module=self.module,
-                record=False,
-            )
+        for lo, hi in blocks[:1]:
+            results += run_block(cfg, self.envs, self.module, lo, hi, self.session)
+        if others is not None:
+            results += others()
         m = episode_metrics(results, cfg.time_step, cfg.gamma)
         m["episode"] = self.episode
         self.val_history.append(m)
@@ -397,6 +405,7 @@ class _Run:
                 epsilons=eps,
                 generator=self.gen,
                 oracle=cfg.oracle_lookahead,
+                session=self.session,
             )
             for r in results:
                 self.recent.append(_OUTCOME_CODES[r.outcome])
@@ -641,6 +650,8 @@ def train(
         finally:
             if bar:
                 bar.stop()
+            if run.val_workers is not None:
+                run.val_workers.close()
         save_torch_atomic(
             out / MODEL_NAME,
             model_payload(run.module, config.to_dict(), predictor_sha256=run.predictor_sha256),

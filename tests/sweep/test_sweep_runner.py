@@ -159,12 +159,11 @@ def test_a_training_option_added_later_reads_as_its_default_in_done_cells(spec_d
 def test_a_done_cell_without_a_speed_only_option_is_a_result_of_the_config_with_it(spec_data):
     from cdplan.train.config import SPEED_ONLY_FIELDS
 
-    assert SPEED_ONLY_FIELDS == ("lstm_packing",)
+    assert SPEED_ONLY_FIELDS == ("lstm_packing", "onnx_rollouts", "val_workers")
     spec = parse_spec(spec_data)
     first = run_sweep(spec, cell_fn=fake_cell, log=lambda _: None)
-    packed = parse_spec(
-        {**spec_data, "train": {**spec_data.get("train", {}), "lstm_packing": True}}
-    )
+    faster = {"lstm_packing": True, "onnx_rollouts": True}
+    packed = parse_spec({**spec_data, "train": {**spec_data.get("train", {}), **faster}})
     again = run_sweep(packed, cell_fn=fake_cell, log=lambda _: None)
     assert set(_calls(spec).values()) == {1}  # made with the padded kernel: nothing rerun
     assert again.table == first.table

@@ -41,6 +41,8 @@ NEW_DEFAULTS = {
     "wall_points": 1,
     "wall_spacing": 0.25,
     "lstm_packing": False,
+    "onnx_rollouts": False,
+    "val_workers": 1,
 }
 #: The presets as they were before the experiment options existed (dumped from ``preset(name)
 #: .to_dict()`` then).
