@@ -5,6 +5,7 @@ and the SGD cost of one RL episode for the batch layouts and bf16 autocast of th
     python tools/bench_train.py --episode-sgd [--repeats 15]   # only the per-episode SGD cost
     python tools/bench_train.py --refresh [--repeats 5]        # only the target refresh
     python tools/bench_train.py --packing [--repeats 20]       # LSTM packing on vs off
+    python tools/bench_train.py --rollouts [--repeats 7]       # episode decisions: torch vs ORT
 
 Prints medians (ms) and ratios from one run; numbers from a shared machine are noisy, so
 compare ratios printed by the same run. One torch thread, as the trainer uses.
@@ -51,9 +52,17 @@ def main() -> int:
         action="store_true",
         help="only the LSTM's padding steps skipped (lstm_packing) against run, per hot path",
     )
+    ap.add_argument(
+        "--rollouts",
+        action="store_true",
+        help="only the episodes' batched decision: torch eager (packed LSTM, as the trainer) "
+        "against the onnxruntime session of onnx_rollouts, at one and two threads",
+    )
     args = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)
+    if args.rollouts:
+        return rollouts(args.repeats)
     if args.packing:
         return packing(args.repeats)
     if args.episode_sgd:
@@ -298,6 +307,93 @@ def refresh(repeats: int, transitions: int = 20_000, length: int = 40) -> int:
             f"{state:9s} target refresh of {len(mem)} transitions: raw {before:7.1f} ms, "
             f"prepared {now:7.1f} ms (x{before / now:.2f})"
         )
+    return 0
+
+
+def _tick_feeds(module, ticks: int = 30) -> list[dict]:
+    """The packed inputs of ``ticks`` lockstep ticks of 8 training episodes (arena, 1-10
+    obstacles) driven by ``module``: the batches the trainer decides on."""
+    import torch
+
+    from cdplan.runtime import as_observation, pack_inputs
+    from cdplan.train.causal import history_buffer
+    from cdplan.train.config import preset
+    from cdplan.train.mix import training_cases
+    from cdplan.train.rollout import make_envs
+
+    cfg = preset("fast", state=module.state)
+    envs = make_envs(cfg, 8)
+    obs, bufs = [], []
+    for env, case in zip(envs, training_cases(cfg, "train", 0, 8), strict=True):
+        o, _ = env.reset(options={"case": case})
+        obs.append(as_observation(o))
+        bufs.append(history_buffer(module.spec))
+    feeds = []
+    for _ in range(ticks):
+        live = [i for i, env in enumerate(envs) if env.outcome is None]
+        if not live:
+            break
+        for i in live:
+            bufs[i].begin(obs[i])
+        o_l, b_l = [obs[i] for i in live], [bufs[i] for i in live]
+        feed = pack_inputs(module.spec, o_l, histories=b_l, rows=cfg.max_obstacles)
+        feeds.append(feed)
+        with torch.no_grad():
+            vel = module(*(torch.from_numpy(x) for x in feed.values()))[2].numpy()
+        for j, i in enumerate(live):
+            o, *_ = envs[i].step(vel[j])
+            bufs[i].push(obs[i], envs[i].robot_vel)
+            obs[i] = as_observation(o)
+    return feeds
+
+
+def rollouts(repeats: int) -> int:
+    """The episodes' batched decision per tick, torch eager against onnxruntime."""
+    import numpy as np
+    import torch
+
+    from cdplan.train import DecisionModule
+    from cdplan.train.session import SessionDecision
+
+    for state in ("noncausal", "causal"):
+        module = DecisionModule(backbone="lstm-rl", state=state).eval()
+        module.value.encoder.packed = True  # as the trainer with lstm_packing (fast)
+        feeds = _tick_feeds(module)
+
+        def eager(feeds=feeds, module=module):
+            with torch.no_grad():
+                for f in feeds:
+                    module(*(torch.from_numpy(x) for x in f.values()))
+
+        for threads in (1, 2):
+            torch.set_num_threads(threads)
+            session = SessionDecision(module, threads=threads)
+
+            def ort(feeds=feeds, session=session):
+                for f in feeds:
+                    session.velocities(f)
+
+            times = {"torch": [], "ort": []}
+            for _ in range(repeats):  # interleaved, so load changes hit both
+                times["torch"].append(_median_ms(eager, 1) / len(feeds))
+                times["ort"].append(_median_ms(ort, 1) / len(feeds))
+            t_t, t_o = (statistics.median(times[k]) for k in ("torch", "ort"))
+            with torch.no_grad():
+                diff = max(
+                    float(
+                        np.abs(
+                            session.velocities(f)
+                            - module(*(torch.from_numpy(x) for x in f.values()))[2].numpy()
+                        ).max()
+                    )
+                    for f in feeds
+                )
+            print(
+                f"{state:9s} decision per tick ({len(feeds)} ticks of <= 8 robots), {threads} "
+                f"thread(s): torch {t_t:.2f} ms, onnxruntime {t_o:.2f} ms (x{t_t / t_o:.2f}); "
+                f"max |velocity difference| {diff:.1e} m/s"
+            )
+    torch.set_num_threads(1)
     return 0
 
 

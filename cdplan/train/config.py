@@ -36,7 +36,7 @@ ICARL_GROUPS = (3, 6)
 MIX = "mix"
 #: Config fields that change only how fast a run goes, never the function it trains (within
 #: float summation order): a sweep accepts a finished cell made without them (cdplan.sweep).
-SPEED_ONLY_FIELDS = ("lstm_packing", "onnx_rollouts", "val_workers")
+SPEED_ONLY_FIELDS = ("lstm_packing", "onnx_rollouts", "episode_workers")
 #: One mix entry: (scenario family, weight, fewest obstacles, most obstacles), counts inclusive.
 MixEntry = tuple[str, float, int, int]
 #: The ``mix`` preset's distribution (docs/training.md, "Training on the mix"; weights are
@@ -186,10 +186,10 @@ class TrainConfig:
     val_every: int = _f(500, "validate every this many RL episodes (and always at the end)")
     val_cases: int = _f(200, "periodic validation cases (split 'val', disjoint from test cases)")
     final_val_cases: int = _f(500, "validation cases of the final validation (summary.json)")
-    val_workers: int = _f(
+    episode_workers: int = _f(
         1,
-        "processes that run a validation's episodes, the trainer's own included (2: one "
-        "spawned worker beside it on a 2-core machine); the same episodes either way",
+        "processes that run the ORCA demonstrations and the validations, the trainer's own "
+        "included (2: one worker beside it on a 2-core machine); the same episodes either way",
     )
     checkpoint_every: int = _f(200, "write a checkpoint every this many RL episodes")
     torch_threads: int = _f(
@@ -356,7 +356,7 @@ class TrainConfig:
             "replay_capacity",
             "target_update",
             "parallel_envs",
-            "val_workers",
+            "episode_workers",
             "val_every",
             "checkpoint_every",
             "torch_threads",
@@ -490,7 +490,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "checkpoint_every": 500,
         "lstm_packing": True,
         "onnx_rollouts": True,
-        "val_workers": 2,
+        "episode_workers": 2,
     },
     # Paper section 6.1: N_e = 2000, target update 50, gamma 0.9, lr 0.001, batch 100 x 100.
     # The imitation set is smaller than CrowdNav's 3000 x 50 (see docs/training.md).

@@ -194,31 +194,84 @@ class ReplayMemory:
 
     @torch.no_grad()
     def refresh_all_targets(self, value_net, chunk: int = 1024) -> None:
-        """:meth:`refresh_targets` of every stored transition, ``value_net`` a
-        :class:`~cdplan.train.value.ValueNetwork` (it needs ``evaluate``).
+        """:meth:`refresh_targets` of every stored transition whose target is not fixed,
+        ``value_net`` a :class:`~cdplan.train.value.ValueNetwork` (it needs ``encoder`` and
+        ``head_value``).
 
         An episode is stored in consecutive slots (mod ``capacity``) and the ring overwrites a
         slot only after every earlier one, so for a transition with ``steps_left > 1`` slot
         t + 1 holds C_{t+1} as its own prepared C_t (prepared from the same raw state, and
-        preparation is weight-free and per row). Those targets are V(prepared C_t of slot t + 1);
-        each episode's last transition (a terminal or a stored timeout) still goes through the
-        raw path. The values are the raw path's up to float32 rounding from the encoder's
-        batching (max 4e-9 in tests/train/test_train_replay.py; the smoke run's weights are
-        bit-for-bit unchanged, tests/train/test_train_experiment_options.py).
+        preparation is weight-free and per row). Those targets are V(prepared C_t of slot t + 1)
+        (:meth:`_slot_values`); each episode's last transition (a terminal or a stored timeout)
+        still goes through the raw path. Transitions with a ``fixed`` target (demonstrations
+        regressed on their returns) are skipped: nothing reads their cached value, and their
+        episodes never share slots with one that is not fixed. The values are the raw path's
+        up to float32 rounding from the encoder's batching (tests/train/test_train_replay.py).
         """
         n = self.size
         if n == 0:
             return
+        live = self.fixed[:n] < 0.5
         inner = self.steps_left[:n] > 1
-        v_cur = torch.empty(n)
-        for s in range(0, n, chunk):
-            part = slice(s, min(n, s + chunk))
-            prep = {f: self.cur[f][part] for f in _PREP}
-            v_cur[part] = value_net.evaluate(*prepared_value_input(prep))
-        slots = torch.arange(n)
-        successor = (slots[inner] + 1) % self.capacity
-        self.target_value[slots[inner]] = v_cur[successor]
-        self._refresh_raw(value_net, slots[~inner], chunk)
+        slots = torch.nonzero(live).squeeze(1)
+        v_cur = self._slot_values(value_net, slots, inner, chunk)
+        at = torch.full((n,), -1, dtype=torch.int64)  # slot -> its row of v_cur
+        at[slots] = torch.arange(slots.numel())
+        refresh = torch.nonzero(live & inner).squeeze(1)
+        self.target_value[refresh] = v_cur[at[(refresh + 1) % self.capacity]]
+        self._refresh_raw(value_net, torch.nonzero(live & ~inner).squeeze(1), chunk)
+
+    def _slot_values(
+        self, value_net, slots: torch.Tensor, inner: torch.Tensor, chunk: int
+    ) -> torch.Tensor:
+        """V of the prepared C_t of ``slots`` (increasing slot indices) [len(slots)], each
+        distinct state lag encoded once.
+
+        State lag k >= 1 of slot s is S_{t-k}, which is state lag k - 1 of slot s - 1 when
+        that slot is the tick before in the same episode (its transition is ``inner``): the
+        same raw state, prepared alike (the trainer's causal states are built so,
+        :mod:`cdplan.train.causal`). Where slot s - 1 is among ``slots`` and the two prepared
+        lags are equal, checked element by element, the encoding is reused instead of run
+        through the encoder again (the causal state's S_t is encoded once, not twice);
+        anything else is encoded. Equal to ``evaluate`` slot by slot up to the float32
+        rounding of the encoder's batching.
+        """
+        n, m = self.size, slots.numel()
+        lags = list(value_net.spec.state_lags)
+        rpart, x, act = (self.cur[f] for f in _PREP)
+        at = torch.full((n,), -1, dtype=torch.int64)  # slot -> its row among ``slots``
+        at[slots] = torch.arange(m)
+        prev = (slots - 1) % self.capacity
+        src_row = torch.full((m,), -1, dtype=torch.int64)  # row of slot s - 1, if chained
+        chained = prev < n
+        chained[chained.clone()] = inner[prev[chained]]
+        src_row[chained] = at[prev[chained]]
+        encs: list[torch.Tensor] = []
+        for i, k in enumerate(lags):
+            reuse = torch.zeros(m, dtype=torch.bool)
+            if k - 1 in lags:
+                j = lags.index(k - 1)
+                for c in range(0, m, chunk):
+                    rows = slice(c, min(m, c + chunk))
+                    s, p = slots[rows], prev[rows]
+                    same = (x[s, i] == x[p, j]).flatten(1).all(1)
+                    same &= (rpart[s, i] == rpart[p, j]).all(1)
+                    reuse[rows] = (src_row[rows] >= 0) & same
+            enc = torch.empty(m, int(value_net.encoder.out_dim))
+            if bool(reuse.any()):
+                enc[reuse] = encs[lags.index(k - 1)][src_row[reuse]]
+            todo = torch.nonzero(~reuse).squeeze(1)
+            for c in range(0, todo.numel(), chunk):
+                rows_t = todo[c : c + chunk]
+                enc[rows_t] = value_net.encoder.encode(x[slots[rows_t], i])
+            encs.append(enc)
+        v = torch.empty(m)
+        for c in range(0, m, chunk):
+            rows = slice(c, min(m, c + chunk))
+            s = slots[rows]
+            blocks = [(rpart[s, i], encs[i][rows]) for i in range(len(lags))]
+            v[rows] = value_net.head_value(blocks, [act[s, j] for j in range(act.shape[1])])
+        return v
 
     def sample(self, batch_size: int, generator: torch.Generator) -> dict[str, torch.Tensor]:
         """A uniform batch (with replacement): prepared ``rpart``/``x``/``act`` of C_t,

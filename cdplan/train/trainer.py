@@ -55,7 +55,7 @@ from .mix import training_cases
 from .replay import ReplayMemory, prepare_raw, prepared_value_input, stack_raw
 from .rollout import EpisodeResult, make_envs, run_group
 from .session import SessionDecision
-from .validation import ValidationWorkers, run_block, validation_blocks
+from .workers import EpisodeWorkers, episode_blocks, run_block
 
 CSV_COLUMNS: tuple[str, ...] = (
     "phase",
@@ -76,6 +76,9 @@ CSV_COLUMNS: tuple[str, ...] = (
 )
 _OUTCOME_CODES = {"success": 0, "collision": 1, "timeout": 2}
 _RECENT = 100
+#: Demonstrations are stepped in rounds of this many lockstep groups (the progress bar's steps;
+#: each round is spread over the episode workers).
+_DEMO_ROUND = 25
 SUMMARY_NAME = "summary.json"
 LOG_NAME = "log.csv"
 
@@ -143,8 +146,9 @@ class _Run:
             if cfg.onnx_rollouts
             else None
         )
-        #: worker processes of the validations (``val_workers`` > 1), started by the first
-        self.val_workers: ValidationWorkers | None = None
+        #: worker processes of demonstrations and validations (``episode_workers`` > 1),
+        #: started by the first use
+        self.workers: EpisodeWorkers | None = None
         self.target = copy.deepcopy(self.value)
         self.gen = torch.Generator().manual_seed(cfg.seed)
         spec = self.module.spec
@@ -159,7 +163,9 @@ class _Run:
         #: the input order with the mask as column 14 (SARL): how OREA and iCaRL read them
         self.pad_first = isinstance(self.value.encoder, LSTMEncoder)
         if cfg.optimizer == "adam":
-            self.optimizer = torch.optim.Adam(self.value.parameters(), lr=cfg.rl_lr)
+            # the fused CPU kernel: Adam's update in one pass over each tensor, ~11 % less per
+            # SGD step here (docs/training.md, "Training faster on AVX2"); same algorithm
+            self.optimizer = torch.optim.Adam(self.value.parameters(), lr=cfg.rl_lr, fused=True)
         else:
             self.optimizer = torch.optim.SGD(
                 self.value.parameters(), lr=cfg.rl_lr, momentum=cfg.momentum
@@ -304,11 +310,10 @@ class _Run:
         ds_states: list[CausalArrays] = []
         ds_values: list[np.ndarray] = []
         task = bar.add_task("ORCA demos", total=cfg.il_episodes) if bar else None
-        for start in range(0, cfg.il_episodes, k):
-            n = min(k, cfg.il_episodes - start)
-            results = run_group(
-                self.envs, self.cases(start, n), range(start, start + n), cfg, demonstrator="orca"
-            )
+        # demonstrations are cases 0 .. il_episodes - 1 of split 'train' (self.cases)
+        for start in range(0, cfg.il_episodes, k * _DEMO_ROUND):
+            n = min(k * _DEMO_ROUND, cfg.il_episodes - start)
+            results = self.episodes("train", start, n)
             for r in results:
                 self.il_demos["episodes"] += 1
                 self.il_demos[r.outcome] += 1
@@ -356,20 +361,36 @@ class _Run:
         self.phase = "rl"
         self.checkpoint()
 
+    def episodes(
+        self, split: str, start: int, n: int, *, module: DecisionModule | None = None
+    ) -> list[EpisodeResult]:
+        """Episodes on cases ``start .. start + n - 1`` of ``split``, in case order: greedy
+        episodes of ``module`` or, with None, ORCA demonstrations; spread over
+        ``episode_workers`` processes (:mod:`cdplan.train.workers`) in blocks of whole
+        lockstep groups, each the episodes one process runs."""
+        cfg = self.cfg
+        blocks = [
+            (start + lo, start + hi)
+            for lo, hi in episode_blocks(n, cfg.parallel_envs, cfg.episode_workers)
+        ]
+        others = None
+        if len(blocks) > 1:
+            if self.workers is None:
+                self.workers = EpisodeWorkers(cfg, cfg.episode_workers)
+            payload = None if module is None else model_payload(module, None)
+            others = self.workers.run(split, blocks[1:], payload)
+        results: list[EpisodeResult] = []
+        for lo, hi in blocks[:1]:
+            session = self.session if module is not None else None
+            results += run_block(cfg, self.envs, split, lo, hi, module=module, session=session)
+        if others is not None:
+            results += others()
+        return results
+
     def validate(self, n_cases: int) -> dict[str, Any]:
         """Greedy episodes on the first ``n_cases`` validation cases; logs a ``val`` row."""
         cfg = self.cfg
-        blocks = validation_blocks(n_cases, cfg.parallel_envs, cfg.val_workers)
-        others = None
-        if len(blocks) > 1:  # the other blocks in worker processes, from the same weights
-            if self.val_workers is None:
-                self.val_workers = ValidationWorkers(cfg, cfg.val_workers)
-            others = self.val_workers.run(model_payload(self.module, None), blocks[1:])
-        results: list[EpisodeResult] = []
-        for lo, hi in blocks[:1]:
-            results += run_block(cfg, self.envs, self.module, lo, hi, self.session)
-        if others is not None:
-            results += others()
+        results = self.episodes("val", 0, n_cases, module=self.module)
         m = episode_metrics(results, cfg.time_step, cfg.gamma)
         m["episode"] = self.episode
         self.val_history.append(m)
@@ -650,8 +671,8 @@ def train(
         finally:
             if bar:
                 bar.stop()
-            if run.val_workers is not None:
-                run.val_workers.close()
+            if run.workers is not None:
+                run.workers.close()
         save_torch_atomic(
             out / MODEL_NAME,
             model_payload(run.module, config.to_dict(), predictor_sha256=run.predictor_sha256),

@@ -159,7 +159,7 @@ def test_a_training_option_added_later_reads_as_its_default_in_done_cells(spec_d
 def test_a_done_cell_without_a_speed_only_option_is_a_result_of_the_config_with_it(spec_data):
     from cdplan.train.config import SPEED_ONLY_FIELDS
 
-    assert SPEED_ONLY_FIELDS == ("lstm_packing", "onnx_rollouts", "val_workers")
+    assert SPEED_ONLY_FIELDS == ("lstm_packing", "onnx_rollouts", "episode_workers")
     spec = parse_spec(spec_data)
     first = run_sweep(spec, cell_fn=fake_cell, log=lambda _: None)
     faster = {"lstm_packing": True, "onnx_rollouts": True}

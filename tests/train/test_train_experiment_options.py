@@ -42,7 +42,7 @@ NEW_DEFAULTS = {
     "wall_spacing": 0.25,
     "lstm_packing": False,
     "onnx_rollouts": False,
-    "val_workers": 1,
+    "episode_workers": 1,
 }
 #: The presets as they were before the experiment options existed (dumped from ``preset(name)
 #: .to_dict()`` then).

@@ -176,3 +176,60 @@ def test_full_target_refresh_equals_the_raw_path_after_wrapping(backbone):
     mem.refresh_targets(net, torch.arange(len(mem)))  # explicit slots: the raw path
     # equal up to float32 batching in the encoder (different batch compositions)
     torch.testing.assert_close(fast, mem.target_value, rtol=0, atol=1e-7)
+
+
+def chained_episode(rng: np.random.Generator, n: int, spec) -> list[CausalArrays]:
+    """The n + 1 causal states of consecutive ticks, as the trainer stores them: state lag k of
+    C_t is the tick t - k of one random sequence of raw states."""
+    lags, acts = spec.state_lags, len(spec.action_lags)
+    ticks = []
+    for _ in range(n + 1 + max(lags)):
+        robot = rng.uniform(-4, 4, 8).astype(np.float32)
+        robot[6], robot[7] = 1.0, 0.3
+        obstacles = rng.uniform(-4, 4, (M, 5)).astype(np.float32)
+        obstacles[:, 4] = 0.3
+        ticks.append((robot, obstacles, (rng.uniform(size=M) < 0.7).astype(np.float32)))
+    out = []
+    for t in range(max(lags), n + 1 + max(lags)):
+        parts = [ticks[t - k] for k in lags]
+        out.append(
+            CausalArrays(
+                np.stack([p[0] for p in parts]),
+                np.stack([p[1] for p in parts]),
+                np.stack([p[2] for p in parts]),
+                rng.uniform(-1, 1, (acts, 2)).astype(np.float32),
+            )
+        )
+    return out
+
+
+@pytest.mark.parametrize(("backbone", "state"), [("lstm-rl", "causal"), ("sarl", "v6")])
+def test_full_refresh_encodes_a_tick_once_and_equals_the_raw_path(backbone, state):
+    # consecutive ticks share states: lag k of slot t + 1 is lag k - 1 of slot t, encoded once
+    spec = state_spec(state)
+    net = ValueNetwork(backbone=backbone, spec=spec)
+    rng = np.random.default_rng(5)
+    mem = ReplayMemory(
+        capacity=41,
+        n_state_lags=len(spec.state_lags),
+        n_action_lags=len(spec.action_lags),
+        max_obstacles=M,
+    )
+    for n, terminal in [(9, True), (12, False), (7, True), (11, True), (8, False), (5, True)]:
+        mem.push_episode(
+            chained_episode(rng, n, spec), rng.uniform(-1, 1, n).tolist(), terminal, net
+        )
+    assert mem.pos != 0 and len(mem) == 41
+    rows = []
+    encode = net.encoder.encode
+    net.encoder.encode = lambda x: rows.append(x.shape[0]) or encode(x)
+    mem.refresh_targets(net)
+    net.encoder.encode = encode
+    fast = mem.target_value.clone()
+    # one encoding per slot for lag 0, then for each later lag only the slots that start an
+    # episode in the ring (6 episodes, one of them cut by the wrap); then the raw path
+    n_lags = len(spec.state_lags)
+    assert rows[0] == 41 and all(r <= 6 for r in rows[1:n_lags]), rows
+    mem.target_value.zero_()
+    mem.refresh_targets(net, torch.arange(len(mem)))
+    torch.testing.assert_close(fast, mem.target_value, rtol=0, atol=1e-6)
