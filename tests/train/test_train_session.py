@@ -73,19 +73,23 @@ def test_threads_must_be_a_positive_integer():
             SessionDecision(module, threads=bad)
 
 
-def test_the_oracle_look_ahead_is_never_given_to_the_session():
-    torch.manual_seed(0)
+def _started_episodes(seed: int, split: str, n: int):
+    """A causal module, its session and ``n`` smoke episodes reset on ``split`` cases."""
+    torch.manual_seed(seed)
     module = DecisionModule(backbone="lstm-rl", state="causal").eval()
-    session = SessionDecision(module, threads=1)
     cfg = preset("smoke", state="causal")
-    envs = make_envs(cfg, 2)
-    cases = training_cases(cfg, "train", 0, 2)
-    obs, bufs = [], []
-    for env, case in zip(envs, cases, strict=True):
-        o, _ = env.reset(options={"case": case})
-        obs.append(as_observation(o))
-        bufs.append(history_buffer(module.spec))
-        bufs[-1].begin(obs[-1])
+    envs = make_envs(cfg, n)
+    cases = training_cases(cfg, split, 0, n)
+    pairs = zip(envs, cases, strict=True)
+    obs = [as_observation(env.reset(options={"case": c})[0]) for env, c in pairs]
+    bufs = [history_buffer(module.spec) for _ in range(n)]
+    return module, SessionDecision(module, threads=1), cfg, envs, cases, obs, bufs
+
+
+def test_the_oracle_look_ahead_is_never_given_to_the_session():
+    module, session, cfg, envs, cases, obs, bufs = _started_episodes(0, "train", 2)
+    for o, b in zip(obs, bufs, strict=True):
+        b.begin(o)
     nxt = torch.zeros(2, cfg.max_obstacles, 2)
     with pytest.raises(ValueError, match="session: the graph has no oracle look-ahead"):
         _decide(module, obs, bufs, cfg.max_obstacles, nxt, session=session)
@@ -97,17 +101,7 @@ def test_the_oracle_look_ahead_is_never_given_to_the_session():
 
 
 def test_lockstep_episodes_through_the_session_match_torch_tick_by_tick():
-    torch.manual_seed(1)
-    module = DecisionModule(backbone="lstm-rl", state="causal").eval()
-    session = SessionDecision(module, threads=1)
-    cfg = preset("smoke", state="causal")
-    envs = make_envs(cfg, 3)
-    cases = training_cases(cfg, "val", 0, 3)
-    obs, bufs = [], []
-    for env, case in zip(envs, cases, strict=True):
-        o, _ = env.reset(options={"case": case})
-        obs.append(as_observation(o))
-        bufs.append(history_buffer(module.spec))
+    module, session, cfg, envs, _, obs, bufs = _started_episodes(1, "val", 3)
     for _tick in range(10):
         for o, b in zip(obs, bufs, strict=True):
             b.begin(o)
