@@ -213,19 +213,16 @@ class ReplayMemory:
             return
         live = self.fixed[:n] < 0.5
         inner = self.steps_left[:n] > 1
-        slots = torch.nonzero(live).squeeze(1)
-        v_cur = self._slot_values(value_net, slots, inner, chunk)
-        at = torch.full((n,), -1, dtype=torch.int64)  # slot -> its row of v_cur
-        at[slots] = torch.arange(slots.numel())
+        v_cur = self._slot_values(value_net, torch.nonzero(live).squeeze(1), inner, chunk)
         refresh = torch.nonzero(live & inner).squeeze(1)
-        self.target_value[refresh] = v_cur[at[(refresh + 1) % self.capacity]]
+        self.target_value[refresh] = v_cur[(refresh + 1) % self.capacity]
         self._refresh_raw(value_net, torch.nonzero(live & ~inner).squeeze(1), chunk)
 
     def _slot_values(
         self, value_net, slots: torch.Tensor, inner: torch.Tensor, chunk: int
     ) -> torch.Tensor:
-        """V of the prepared C_t of ``slots`` (increasing slot indices) [len(slots)], each
-        distinct state lag encoded once.
+        """V of the prepared C_t of ``slots`` (increasing slot indices), each distinct state lag
+        encoded once; returned per slot [size] (0 at slots not asked for).
 
         State lag k >= 1 of slot s is S_{t-k}, which is state lag k - 1 of slot s - 1 when
         that slot is the tick before in the same episode (its transition is ``inner``): the
@@ -243,8 +240,9 @@ class ReplayMemory:
         at[slots] = torch.arange(m)
         prev = (slots - 1) % self.capacity
         src_row = torch.full((m,), -1, dtype=torch.int64)  # row of slot s - 1, if chained
-        chained = prev < n
-        chained[chained.clone()] = inner[prev[chained]]
+        known = prev < n
+        chained = torch.zeros(m, dtype=torch.bool)
+        chained[known] = inner[prev[known]]
         src_row[chained] = at[prev[chained]]
         encs: list[torch.Tensor] = []
         for i, k in enumerate(lags):
@@ -265,12 +263,12 @@ class ReplayMemory:
                 rows_t = todo[c : c + chunk]
                 enc[rows_t] = value_net.encoder.encode(x[slots[rows_t], i])
             encs.append(enc)
-        v = torch.empty(m)
+        v = torch.zeros(n)
         for c in range(0, m, chunk):
             rows = slice(c, min(m, c + chunk))
             s = slots[rows]
             blocks = [(rpart[s, i], encs[i][rows]) for i in range(len(lags))]
-            v[rows] = value_net.head_value(blocks, [act[s, j] for j in range(act.shape[1])])
+            v[s] = value_net.head_value(blocks, [act[s, j] for j in range(act.shape[1])])
         return v
 
     def sample(self, batch_size: int, generator: torch.Generator) -> dict[str, torch.Tensor]:

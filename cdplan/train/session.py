@@ -32,7 +32,23 @@ from .tracing import trace_module
 if TYPE_CHECKING:
     import torch
 
+    from .config import TrainConfig
     from .decision import DecisionModule
+
+
+def episode_setup(
+    module: DecisionModule, cfg: TrainConfig, *, threads: int
+) -> SessionDecision | None:
+    """Set ``module`` up for episodes as ``cfg``'s speed-only options ask (the trainer's module
+    and a worker's copy alike): the LSTM skips its padding steps in eager passes
+    (``lstm_packing``: the same function with the work of the real rows only, docs/training.md
+    "Speed"); returns the onnxruntime session of ``onnx_rollouts`` (``threads`` intra-op
+    threads), or None."""
+    from .backbones import LSTMEncoder
+
+    if cfg.lstm_packing and isinstance(module.value.encoder, LSTMEncoder):
+        module.value.encoder.packed = True
+    return SessionDecision(module, threads=threads) if cfg.onnx_rollouts else None
 
 
 class SessionDecision:
@@ -48,7 +64,6 @@ class SessionDecision:
 
         if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
             raise ValueError(f"threads: expected an integer >= 1, got {threads!r}")
-        self.module = module
         graph = trace_module(module, export_params=False)
         options = ort.SessionOptions()
         options.intra_op_num_threads = threads

@@ -54,7 +54,7 @@ from .features import ROW_FEATURE_DIM, RPART_V_PREF
 from .mix import training_cases
 from .replay import ReplayMemory, prepare_raw, prepared_value_input, stack_raw
 from .rollout import EpisodeResult, make_envs, run_group
-from .session import SessionDecision
+from .session import episode_setup
 from .workers import EpisodeWorkers, episode_blocks, run_block
 
 CSV_COLUMNS: tuple[str, ...] = (
@@ -136,16 +136,9 @@ class _Run:
             self.predictor_sha256 = sha256_file(cfg.lookahead_predictor)
         self.module.eval()
         self.value = self.module.value
-        if cfg.lstm_packing and isinstance(self.value.encoder, LSTMEncoder):
-            # skip the LSTM's padding steps in every eager pass: the same function with the
-            # work of the real rows only (docs/training.md, "Speed")
-            self.value.encoder.packed = True
-        #: the module's decision in onnxruntime for the episodes (``onnx_rollouts``), or None
-        self.session = (
-            SessionDecision(self.module, threads=torch.get_num_threads())
-            if cfg.onnx_rollouts
-            else None
-        )
+        #: the module's decision in onnxruntime for the episodes (``onnx_rollouts``), or None;
+        #: the LSTM packed (``lstm_packing``) before the target net is copied from it
+        self.session = episode_setup(self.module, cfg, threads=torch.get_num_threads())
         #: worker processes of demonstrations and validations (``episode_workers`` > 1),
         #: started by the first use
         self.workers: EpisodeWorkers | None = None
@@ -380,9 +373,10 @@ class _Run:
             payload = None if module is None else model_payload(module, None)
             others = self.workers.run(split, blocks[1:], payload)
         results: list[EpisodeResult] = []
-        for lo, hi in blocks[:1]:
+        if blocks:
+            lo, hi = blocks[0]
             session = self.session if module is not None else None
-            results += run_block(cfg, self.envs, split, lo, hi, module=module, session=session)
+            results = run_block(cfg, self.envs, split, lo, hi, module=module, session=session)
         if others is not None:
             results += others()
         return results

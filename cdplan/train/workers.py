@@ -165,14 +165,11 @@ def _worker_block(
 ) -> list[EpisodeResult]:
     if payload is None:
         return run_block(cfg, envs, split, start, stop)
-    from .backbones import LSTMEncoder
     from .checkpoint import module_from_payload
-    from .session import SessionDecision
+    from .session import episode_setup
 
     module = module_from_payload(payload)
-    if cfg.lstm_packing and isinstance(module.value.encoder, LSTMEncoder):
-        module.value.encoder.packed = True  # as the trainer's module
-    session = SessionDecision(module, threads=1) if cfg.onnx_rollouts else None
+    session = episode_setup(module, cfg, threads=1)  # as the trainer's module
     return run_block(cfg, envs, split, start, stop, module=module, session=session)
 
 
