@@ -192,6 +192,15 @@ class TrainConfig:
         "included (2: one worker beside it on a 2-core machine); the same episodes either way",
     )
     checkpoint_every: int = _f(200, "write a checkpoint every this many RL episodes")
+    weight_average_episodes: int = _f(
+        0,
+        "deliver an exponential moving average of the online network's weights, time constant "
+        "this many RL episodes (after each group's SGD batches: w_avg += min(1, n / T) * "
+        "(w - w_avg), n the group's episodes; started from the weights at the first RL "
+        "episode): the validations run it and model.pt holds it, model-last.pt the last "
+        "weights. Training itself is unchanged (the online and target nets learn as without "
+        "it); 0 = the last weights (the paper)",
+    )
     torch_threads: int = _f(
         1, "torch intra-op threads (1 under load, 2 on an idle 2-core machine: docs/training.md)"
     )
@@ -375,6 +384,7 @@ class TrainConfig:
             "icarl_warmup_episodes",
             "icarl_ramp_episodes",
             "rl_lr_anneal_episodes",
+            "weight_average_episodes",
         )
         for name in counts:
             if getattr(self, name) < 0:

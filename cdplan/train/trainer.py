@@ -5,7 +5,8 @@
 * ``log.csv``: one row per imitation epoch, per group of RL episodes and per validation
   (columns: :data:`CSV_COLUMNS`, documented in docs/training.md);
 * ``checkpoint.pt``: the whole state every ``checkpoint_every`` episodes (atomic);
-* ``model.pt``: the trained decision module (what the exporter loads), at the end;
+* ``model.pt``: the trained decision module (what the exporter loads), at the end; with
+  ``weight_average_episodes`` its averaged weights, and ``model-last.pt`` the last ones;
 * ``summary.json``: config, seeds, wall time, validation metrics, at the end.
 
 Choices where the paper is silent (see docs/design-decisions.md, "Trainer"): actions come from
@@ -81,6 +82,8 @@ _RECENT = 100
 _DEMO_ROUND = 25
 SUMMARY_NAME = "summary.json"
 LOG_NAME = "log.csv"
+#: The last online weights beside an averaged ``model.pt`` (``weight_average_episodes``).
+LAST_MODEL_NAME = "model-last.pt"
 
 
 def discounted_returns(rewards: list[float], dt: float, v_pref: float, gamma: float) -> np.ndarray:
@@ -163,6 +166,9 @@ class _Run:
             self.optimizer = torch.optim.SGD(
                 self.value.parameters(), lr=cfg.rl_lr, momentum=cfg.momentum
             )
+        #: the running average of the online weights (``weight_average_episodes``), one tensor
+        #: per value-network parameter; None until the RL phase starts, or without averaging
+        self.average: list[torch.Tensor] | None = None
         self.phase = "il"
         self.episode = 0  # RL episodes done
         self.target_updates = 0
@@ -211,6 +217,7 @@ class _Run:
             "val_history": list(self.val_history),
             "rows": [dict(r) for r in self.rows],
             "predictor_sha256": self.predictor_sha256,
+            "average": None if self.average is None else [a.clone() for a in self.average],
         }
 
     def load_state_dict(self, d: dict[str, Any]) -> None:
@@ -236,6 +243,8 @@ class _Run:
         self.il_demos = dict(d["il_demos"])
         self.val_history = list(d["val_history"])
         self.rows = [dict(r) for r in d["rows"]]
+        average = d.get("average")  # absent in checkpoints before the option
+        self.average = None if average is None else [a.clone() for a in average]
 
     def checkpoint(self) -> None:
         save_torch_atomic(self.out / CHECKPOINT_NAME, self.state_dict())
@@ -291,6 +300,40 @@ class _Run:
         g = discount(self.cfg.gamma, self.cfg.time_step, r.v_pref)
         d = r.goal_distances
         return [x + reward.progress(d[t], d[t + 1], g) for t, x in enumerate(r.rewards)]
+
+    def start_average(self) -> None:
+        """Start the weight average (``weight_average_episodes``) at the online weights."""
+        if self.cfg.weight_average_episodes > 0:
+            self.average = [p.detach().clone() for p in self.value.parameters()]
+
+    def update_average(self, n: int) -> None:
+        """Move the average towards the online weights after a group of ``n`` RL episodes."""
+        if self.average is None:
+            return
+        alpha = min(1.0, n / self.cfg.weight_average_episodes)
+        with torch.no_grad():
+            for a, p in zip(self.average, self.value.parameters(), strict=True):
+                a.lerp_(p, alpha)
+
+    @contextlib.contextmanager
+    def averaged_weights(self):
+        """The online network holds the averaged weights inside the block (in place, so the
+        onnxruntime session and the workers' payloads read them), its own weights again after
+        it; nothing changes without an average."""
+        if self.average is None:
+            yield
+            return
+        params = list(self.value.parameters())
+        own = [p.detach().clone() for p in params]
+        with torch.no_grad():
+            for p, a in zip(params, self.average, strict=True):
+                p.copy_(a)
+        try:
+            yield
+        finally:
+            with torch.no_grad():
+                for p, w in zip(params, own, strict=True):
+                    p.copy_(w)
 
     def refresh_all_targets(self) -> None:
         self.target.eval()
@@ -349,6 +392,7 @@ class _Run:
                     bar.update(task, advance=1, description=f"imitation loss {np.mean(losses):.4f}")
         self.target.load_state_dict(self.value.state_dict())
         self.refresh_all_targets()
+        self.start_average()
         if cfg.val_cases > 0:
             self.validate(cfg.val_cases)  # the imitation-only policy, logged as episode 0
         self.phase = "rl"
@@ -382,9 +426,11 @@ class _Run:
         return results
 
     def validate(self, n_cases: int) -> dict[str, Any]:
-        """Greedy episodes on the first ``n_cases`` validation cases; logs a ``val`` row."""
+        """Greedy episodes on the first ``n_cases`` validation cases of the delivered weights
+        (the average with ``weight_average_episodes``); logs a ``val`` row."""
         cfg = self.cfg
-        results = self.episodes("val", 0, n_cases, module=self.module)
+        with self.averaged_weights():
+            results = self.episodes("val", 0, n_cases, module=self.module)
         m = episode_metrics(results, cfg.time_step, cfg.gamma)
         m["episode"] = self.episode
         self.val_history.append(m)
@@ -446,6 +492,7 @@ class _Run:
                         y = self.memory.n_step_targets(b["index"], cfg.n_step, g)
                     y = torch.where(b["fixed"] > 0.5, b["fixed_value"], y)
                     losses.append(self.sgd_step(b, y, self.optimizer, rex=self.table8(b, e0)))
+            self.update_average(n)
             self.episode = e0 + n
             if self.episode // cfg.target_update > e0 // cfg.target_update:
                 self.target.load_state_dict(self.value.state_dict())
@@ -667,10 +714,19 @@ def train(
                 bar.stop()
             if run.workers is not None:
                 run.workers.close()
-        save_torch_atomic(
-            out / MODEL_NAME,
-            model_payload(run.module, config.to_dict(), predictor_sha256=run.predictor_sha256),
-        )
+
+        def save_model(name: str) -> None:
+            payload = model_payload(
+                run.module, config.to_dict(), predictor_sha256=run.predictor_sha256
+            )
+            save_torch_atomic(out / name, payload)
+
+        files = {"model": MODEL_NAME, "checkpoint": CHECKPOINT_NAME, "log": LOG_NAME}
+        with run.averaged_weights():
+            save_model(MODEL_NAME)
+        if run.average is not None:
+            save_model(LAST_MODEL_NAME)
+            files["last_weights"] = LAST_MODEL_NAME
         run.checkpoint()
         summary = {
             "config": config.to_dict(),
@@ -697,7 +753,8 @@ def train(
             "demonstrations": run.il_demos,
             "validation": final,
             "validation_history": run.val_history,
-            "files": {"model": MODEL_NAME, "checkpoint": CHECKPOINT_NAME, "log": LOG_NAME},
+            "weights": "average" if run.average is not None else "last",
+            "files": files,
         }
         atomic_write_json(out / SUMMARY_NAME, summary, sort_keys=True)
         return summary

@@ -1,0 +1,86 @@
+"""The averaged and the last weights of training runs, paired on the runs' own validation cases.
+
+    python tools/val_compare.py RUN_DIR [RUN_DIR ...] [--cases 500] [--json OUT]
+
+For each run trained with ``weight_average_episodes`` (``model.pt`` the average, ``model-last.pt``
+the last online weights; docs/training.md, "Averaged weights"), both play the run's first
+``--cases`` validation cases (split 'val', the run's seed: the cases of its final validation,
+never the test cases) through the trainer's own greedy episodes, and the tool prints success,
+collision and timeout rates of both and the paired change average - last per case with a 95 %
+bootstrap interval (:func:`cdplan.eval.stats.paired_difference`), then over all runs' cases.
+This is how the option was screened on training seeds other than the acceptance seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+
+from cdplan.eval.stats import paired_difference
+from cdplan.files import atomic_write_json
+from cdplan.train.checkpoint import load_decision_module
+from cdplan.train.config import TrainConfig
+from cdplan.train.rollout import make_envs
+from cdplan.train.session import episode_setup
+from cdplan.train.trainer import LAST_MODEL_NAME, MODEL_NAME, SUMMARY_NAME
+from cdplan.train.workers import run_block
+
+MODELS = {"average": MODEL_NAME, "last": LAST_MODEL_NAME}
+
+
+def outcomes(run: Path, name: str, cases: int, threads: int) -> list[str]:
+    """Outcome per validation case ``0 .. cases - 1`` of the model file ``name`` of ``run``."""
+    cfg = TrainConfig.from_dict(json.loads((run / SUMMARY_NAME).read_text())["config"])
+    module = load_decision_module(run / name)
+    session = episode_setup(module, cfg, threads=threads)
+    envs = make_envs(cfg, cfg.parallel_envs)
+    results = run_block(cfg, envs, "val", 0, cases, module=module, session=session)
+    return [r.outcome for r in sorted(results, key=lambda r: r.case_index)]
+
+
+def _change(d: dict) -> str:
+    ci = d["ci95"]
+    return f"{d['difference']:+.3f}" + ("" if ci is None else f" [{ci[0]:+.3f}, {ci[1]:+.3f}]")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("runs", nargs="+", type=Path, help="finished run directories")
+    ap.add_argument("--cases", type=int, default=500, help="validation cases (default 500)")
+    ap.add_argument("--threads", type=int, default=2, help="torch/onnxruntime threads")
+    ap.add_argument("--json", type=Path, help="write the per-run rates and changes here")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    for run in args.runs:
+        missing = [n for n in (SUMMARY_NAME, *MODELS.values()) if not (run / n).is_file()]
+        if missing:
+            ap.error(f"{run}: no {', '.join(missing)} (a finished run with weight averaging?)")
+    rows, pooled = [], {k: [] for k in MODELS}
+    print(f"{'run':48s} {'last':>6s} {'average':>8s}  change [95% CI]")
+    for run in args.runs:
+        got = {k: outcomes(run, f, args.cases, args.threads) for k, f in MODELS.items()}
+        row = {"run": str(run), "cases": args.cases}
+        for k, out in got.items():
+            for o in ("success", "collision", "timeout"):
+                row[f"{k}_{o}_rate"] = sum(x == o for x in out) / len(out)
+            pooled[k] += [float(x == "success") for x in out]
+        a, b = ([float(x == "success") for x in got[k]] for k in ("last", "average"))
+        row["success_change"] = paired_difference(a, b)
+        rows.append(row)
+        print(
+            f"{run.name:48s} {row['last_success_rate']:6.3f} {row['average_success_rate']:8.3f}"
+            f"  {_change(row['success_change'])}"
+        )
+    total = paired_difference(pooled["last"], pooled["average"])
+    print(f"{'all runs':64s}  {_change(total)}")
+    if args.json:
+        atomic_write_json(args.json, {"runs": rows, "success_change": total}, sort_keys=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
