@@ -5,11 +5,12 @@ Every field's ``metadata["help"]`` is its documentation (units included) and
 its options from them (:mod:`cdplan.cli._dataclass_args`). Torch-free (standard library and
 :mod:`cdplan.runtime` only), so ``cdplan train --help`` and argument errors never import torch.
 Presets: ``fast`` (the default, minutes: 2500 episodes with Adam, 12 SGD batches per episode,
-stored timeouts and an annealed learning rate), ``paper`` (N_e = 2000, section 6.1 values),
-``long`` (``paper`` continued to 4000 episodes, same exploration schedule), ``crowdnav``
-(CrowdNav's 10000-episode schedule and 3000-episode imitation), ``smoke`` (seconds, for tests
-and CI); ``mix`` (``fast``'s settings with 8000 episodes on the scenario mix
-:data:`DEFAULT_MIX`) and ``mix-smoke`` (``smoke`` on :data:`SMOKE_MIX`).
+stored timeouts, an annealed learning rate and per-episode exploration streams), ``paper``
+(N_e = 2000, section 6.1 values), ``long`` (``paper`` continued to 4000 episodes, same
+exploration schedule), ``crowdnav`` (CrowdNav's 10000-episode schedule and 3000-episode
+imitation), ``smoke`` (seconds, for tests and CI); ``mix`` (``fast``'s settings with 8000
+episodes on the scenario mix :data:`DEFAULT_MIX`) and ``mix-smoke`` (``smoke`` on
+:data:`SMOKE_MIX`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ BACKBONES = ("lstm-rl", "sarl", "crit-lstm")
 DEMO_TARGETS = ("mc", "td", "none")
 TIMEOUT_EPISODES = ("drop", "store")
 OPTIMIZERS = ("sgd", "adam")
+EXPLORATION_SEEDINGS = ("run", "episode")
 ICARL_PENALTIES = ("none", "rex")
 #: iCaRL's environments: obstacle-count groups of a batch (upper bounds, inclusive; counts are
 #: those of the valued state's first lag, so 0 falls in the first group and > 6 in the last).
@@ -182,14 +184,24 @@ class TrainConfig:
     epsilon_start: float = _f(0.5, "exploration probability at the first RL episode")
     epsilon_end: float = _f(0.1, "exploration probability after the decay")
     epsilon_decay: float = _f(0.4, "fraction of rl_episodes over which epsilon decays linearly")
+    exploration_seeding: str = _f(
+        "run",
+        "where the epsilon-greedy draws of an RL episode come from: run (the run's one "
+        "generator, shared with the replay sampling, ticks of a lockstep group drawn together) "
+        "or episode (each RL episode its own stream, numpy SeedSequence of the seed and the "
+        "episode's case index: the same episodes however a group is spread, so with "
+        "--episode-workers > 1 each group's episodes run over the workers too)",
+        EXPLORATION_SEEDINGS,
+    )
     parallel_envs: int = _f(8, "episodes stepped together in lockstep (batched decisions)")
     val_every: int = _f(500, "validate every this many RL episodes (and always at the end)")
     val_cases: int = _f(200, "periodic validation cases (split 'val', disjoint from test cases)")
     final_val_cases: int = _f(500, "validation cases of the final validation (summary.json)")
     episode_workers: int = _f(
         1,
-        "processes that run the ORCA demonstrations and the validations, the trainer's own "
-        "included (2: one worker beside it on a 2-core machine); the same episodes either way",
+        "processes that run the ORCA demonstrations and the validations, and with "
+        "--exploration-seeding episode each group of RL episodes, the trainer's own included "
+        "(2: one worker beside it on a 2-core machine); the same episodes either way",
     )
     checkpoint_every: int = _f(200, "write a checkpoint every this many RL episodes")
     weight_average_episodes: int = _f(
@@ -332,6 +344,11 @@ class TrainConfig:
             raise ValueError(f"icarl_penalty: expected 'none' or 'rex', got {self.icarl_penalty!r}")
         if not (math.isfinite(self.icarl_weight) and self.icarl_weight >= 0):
             raise ValueError(f"icarl_weight: expected a finite value >= 0, got {self.icarl_weight}")
+        if self.exploration_seeding not in EXPLORATION_SEEDINGS:
+            raise ValueError(
+                f"exploration_seeding: expected 'run' or 'episode', got "
+                f"{self.exploration_seeding!r}"
+            )
         if self.optimizer not in OPTIMIZERS:
             raise ValueError(f"optimizer: expected 'sgd' or 'adam', got {self.optimizer!r}")
         if not (math.isfinite(self.rl_lr_final) and 0 <= self.rl_lr_final <= 1):
@@ -488,8 +505,10 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Minutes, the default of `cdplan train` (docs/training.md, "The fast preset"): Adam, 12
     # SGD batches per episode instead of 100 (2500 x 12 = 30 000 SGD steps, paper 200 000),
     # epsilon over the same first 800 episodes, timed-out episodes stored and the learning rate
-    # annealed to a tenth, and the LSTM's padding steps skipped (speed only). Every deviation
-    # from Algorithm 1 is in docs/design-decisions.md, "The fast preset".
+    # annealed to a tenth, and the LSTM's padding steps skipped (speed only); each RL episode
+    # explores from its own stream, so each group's episodes run over the two processes, and
+    # one validation mid-run (every 1250 episodes) instead of four. Every deviation from
+    # Algorithm 1 is in docs/design-decisions.md, "The fast preset".
     "fast": {
         "optimizer": "adam",
         "rl_episodes": 2500,
@@ -501,6 +520,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "lstm_packing": True,
         "onnx_rollouts": True,
         "episode_workers": 2,
+        "exploration_seeding": "episode",
+        "val_every": 1250,
     },
     # Paper section 6.1: N_e = 2000, target update 50, gamma 0.9, lr 0.001, batch 100 x 100.
     # The imitation set is smaller than CrowdNav's 3000 x 50 (see docs/training.md).
@@ -540,6 +561,10 @@ PRESETS: dict[str, dict[str, Any]] = {
 # first 800): the arena families get half of them, so the arena keeps ~4000 episodes.
 PRESETS["mix"] = {
     **PRESETS["fast"],
+    # as the mix runs were made (before fast's per-episode exploration): the run's generator,
+    # a validation every 500 episodes
+    "exploration_seeding": "run",
+    "val_every": 500,
     "rl_episodes": 8000,
     "epsilon_decay": 800 / 8000,
     # the anneal of 4000-episode runs, then held (as those runs extended to 8000)

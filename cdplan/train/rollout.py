@@ -28,6 +28,17 @@ if TYPE_CHECKING:
     from .session import SessionDecision
 
 
+#: Tag of the exploration streams in their SeedSequence (``exploration_seeding="episode"``).
+EXPLORATION_STREAM = 0x45585052  # "EXPR"
+
+
+def exploration_rngs(cfg: TrainConfig, case_indices: Sequence[int]) -> list[np.random.Generator]:
+    """One epsilon-greedy stream per RL episode (``exploration_seeding="episode"``): numpy's
+    SeedSequence of ``(seed, EXPLORATION_STREAM, case index)``, so an episode draws the same
+    numbers in whichever process and lockstep group it runs."""
+    return [np.random.default_rng([cfg.seed, EXPLORATION_STREAM, int(i)]) for i in case_indices]
+
+
 @dataclass
 class EpisodeResult:
     """One finished episode: causal states C_0..C_T, rewards r_0..r_{T-1}, outcome."""
@@ -92,11 +103,14 @@ def run_group(
     record: bool = True,
     oracle: bool = False,
     session: SessionDecision | None = None,
+    rngs: Sequence[np.random.Generator] | None = None,
 ) -> list[EpisodeResult]:
     """Run ``len(cases)`` episodes (<= ``len(envs)``) together to their ends.
 
     Exactly one of ``module`` (learned policy; epsilon-greedy when ``epsilons`` given, drawing
-    from ``generator``) or ``demonstrator="orca"`` (CrowdNav ORCA, ``cfg.il_safety_space``).
+    from ``generator``, or per episode from ``rngs``: one numpy generator per case, each tick
+    a uniform draw then an action index) or ``demonstrator="orca"`` (CrowdNav ORCA,
+    ``cfg.il_safety_space``).
     ``record``: keep the causal states (training); validation passes False.
     ``oracle``: the module's look-ahead gets the obstacles' true next velocities
     (:func:`next_obstacle_velocities`) instead of assuming constant velocity.
@@ -149,7 +163,11 @@ def run_group(
                 nxt,
                 session=None if oracle else session,
             )
-            if epsilons is not None:
+            if epsilons is not None and rngs is not None:
+                for j, i in enumerate(active):
+                    if rngs[i].random() < epsilons[i]:
+                        vels[j] = unit[int(rngs[i].integers(N_ACTIONS))] * obs[i].v_pref
+            elif epsilons is not None:
                 u = torch.rand(len(active), generator=generator)
                 rand_a = torch.randint(0, N_ACTIONS, (len(active),), generator=generator)
                 for j, i in enumerate(active):

@@ -399,28 +399,44 @@ class _Run:
         self.checkpoint()
 
     def episodes(
-        self, split: str, start: int, n: int, *, module: DecisionModule | None = None
+        self,
+        split: str,
+        start: int,
+        n: int,
+        *,
+        module: DecisionModule | None = None,
+        epsilons: list[float] | None = None,
     ) -> list[EpisodeResult]:
         """Episodes on cases ``start .. start + n - 1`` of ``split``, in case order: greedy
-        episodes of ``module`` or, with None, ORCA demonstrations; spread over
-        ``episode_workers`` processes (:mod:`cdplan.train.workers`) in blocks of whole
-        lockstep groups, each the episodes one process runs."""
+        episodes of ``module``, ORCA demonstrations with None, or with ``epsilons`` (one per
+        case) the online module's RL episodes of one group, each exploring from its own stream;
+        spread over ``episode_workers`` processes (:mod:`cdplan.train.workers`) in blocks of
+        whole lockstep groups (single episodes for an RL group), each the episodes one
+        process runs."""
         cfg = self.cfg
+        if epsilons is not None:
+            module = self.module
+        group = 1 if epsilons is not None else cfg.parallel_envs
         blocks = [
-            (start + lo, start + hi)
-            for lo, hi in episode_blocks(n, cfg.parallel_envs, cfg.episode_workers)
+            (start + lo, start + hi) for lo, hi in episode_blocks(n, group, cfg.episode_workers)
         ]
         others = None
         if len(blocks) > 1:
             if self.workers is None:
                 self.workers = EpisodeWorkers(cfg, cfg.episode_workers)
             payload = None if module is None else model_payload(module, None)
-            others = self.workers.run(split, blocks[1:], payload)
+            eps = None
+            if epsilons is not None:
+                eps = [epsilons[lo - start : hi - start] for lo, hi in blocks[1:]]
+            others = self.workers.run(split, blocks[1:], payload, eps)
         results: list[EpisodeResult] = []
         if blocks:
             lo, hi = blocks[0]
             session = self.session if module is not None else None
-            results = run_block(cfg, self.envs, split, lo, hi, module=module, session=session)
+            own = None if epsilons is None else epsilons[: hi - lo]
+            results = run_block(
+                cfg, self.envs, split, lo, hi, module=module, session=session, epsilons=own
+            )
         if others is not None:
             results += others()
         return results
@@ -457,17 +473,20 @@ class _Run:
             e0 = self.episode
             n = min(k, cfg.rl_episodes - e0)
             eps = [cfg.epsilon(e0 + i) for i in range(n)]
-            results = run_group(
-                self.envs,
-                self.cases(cfg.il_episodes + e0, n),
-                range(cfg.il_episodes + e0, cfg.il_episodes + e0 + n),
-                cfg,
-                module=self.module,
-                epsilons=eps,
-                generator=self.gen,
-                oracle=cfg.oracle_lookahead,
-                session=self.session,
-            )
+            if cfg.exploration_seeding == "episode":  # its own streams: spread over workers
+                results = self.episodes("train", cfg.il_episodes + e0, n, epsilons=eps)
+            else:
+                results = run_group(
+                    self.envs,
+                    self.cases(cfg.il_episodes + e0, n),
+                    range(cfg.il_episodes + e0, cfg.il_episodes + e0 + n),
+                    cfg,
+                    module=self.module,
+                    epsilons=eps,
+                    generator=self.gen,
+                    oracle=cfg.oracle_lookahead,
+                    session=self.session,
+                )
             for r in results:
                 self.recent.append(_OUTCOME_CODES[r.outcome])
                 if r.terminal or cfg.timeout_episodes == "store":
@@ -760,3 +779,4 @@ def train(
         return summary
     finally:
         torch.set_num_threads(prev_threads)
+

@@ -9,8 +9,11 @@ process runs the first, worker processes the others (for a validation, from the 
 with the call, :func:`~cdplan.train.checkpoint.model_payload`), and the results are joined in
 case order. A group is the same group in either layout (same cases, same lockstep batch), so
 every episode is the one a single process runs, up to the float summation order of the
-workers' one thread. RL episodes are never spread: each group feeds the SGD step that follows
-it (Algorithm 1's order).
+workers' one thread. A group of RL episodes is spread only when each episode explores from
+its own stream (``exploration_seeding="episode"``, :func:`~cdplan.train.rollout.exploration_rngs`):
+then the group's episodes are split into ``episode_workers`` blocks run at the same time from
+the weights of that moment, and the SGD step still follows the whole group (Algorithm 1's
+order). With the run's shared generator (the paper's presets) RL groups stay in the trainer.
 
 The workers start once per run as fresh interpreters, ``python -m cdplan.train.workers``, fed
 pickled calls on stdin and answering on stdout: a fork of a process whose torch and onnxruntime
@@ -26,7 +29,7 @@ import os
 import pickle
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -66,12 +69,16 @@ def run_block(
     *,
     module: DecisionModule | None = None,
     session: SessionDecision | None = None,
+    epsilons: Sequence[float] | None = None,
 ) -> list[EpisodeResult]:
     """Episodes on cases ``start .. stop - 1`` of ``split`` in lockstep groups of
     ``parallel_envs`` counted from ``start``: greedy episodes of ``module`` (a validation,
-    nothing recorded) or, with ``module=None``, ORCA demonstrations (causal states recorded)."""
+    nothing recorded), or with ``epsilons`` (one per case) its epsilon-greedy RL episodes
+    (causal states recorded; each from its own stream, :func:`rollout.exploration_rngs`; the
+    oracle look-ahead with ``cfg.oracle_lookahead``), or with ``module=None`` ORCA
+    demonstrations (causal states recorded)."""
     from .mix import training_cases
-    from .rollout import run_group
+    from .rollout import exploration_rngs, run_group
 
     cases = training_cases(cfg, split, start, stop - start)
     k = cfg.parallel_envs
@@ -81,6 +88,18 @@ def run_block(
         indices = range(start + s, start + s + len(part))
         if module is None:
             results += run_group(envs, part, indices, cfg, demonstrator="orca")
+        elif epsilons is not None:
+            results += run_group(
+                envs,
+                part,
+                indices,
+                cfg,
+                module=module,
+                epsilons=epsilons[s : s + k],
+                rngs=exploration_rngs(cfg, indices),
+                oracle=cfg.oracle_lookahead,
+                session=session,
+            )
         else:
             results += run_group(
                 envs, part, indices, cfg, module=module, record=False, session=session
@@ -106,17 +125,23 @@ class EpisodeWorkers:
             _send(p, cfg.to_dict())
 
     def run(
-        self, split: str, blocks: list[tuple[int, int]], payload: dict[str, Any] | None = None
+        self,
+        split: str,
+        blocks: list[tuple[int, int]],
+        payload: dict[str, Any] | None = None,
+        epsilons: Sequence[Sequence[float]] | None = None,
     ) -> Callable[[], list[EpisodeResult]]:
         """Start :func:`run_block` on each of ``blocks`` (at most one per worker): greedy
         episodes of the module rebuilt from ``payload`` (a
-        :func:`~cdplan.train.checkpoint.model_payload`), or ORCA demonstrations when it is
-        None. Returns the function that waits for their results (in block order)."""
+        :func:`~cdplan.train.checkpoint.model_payload`; with ``epsilons``, one sequence per
+        block, its RL episodes), or ORCA demonstrations when it is None. Returns the function
+        that waits for their results (in block order)."""
         if len(blocks) > len(self.procs):
             raise ValueError(f"blocks: expected at most {len(self.procs)}, got {len(blocks)}")
         busy = self.procs[: len(blocks)]
-        for p, (lo, hi) in zip(busy, blocks, strict=True):
-            _send(p, (split, lo, hi, payload))
+        eps = list(epsilons) if epsilons is not None else [None] * len(blocks)
+        for p, (lo, hi), e in zip(busy, blocks, eps, strict=True):
+            _send(p, (split, lo, hi, payload, None if e is None else list(e)))
 
         def results() -> list[EpisodeResult]:
             out: list[EpisodeResult] = []
@@ -160,22 +185,51 @@ def _send(proc: subprocess.Popen, obj: Any) -> None:
     stream.flush()
 
 
+class _Modules:
+    """A worker's decision module and session, built (and traced) once per module config; each
+    call then loads the weights it was sent, which the session reads in place."""
+
+    def __init__(self, cfg: TrainConfig) -> None:
+        self.cfg = cfg
+        self.key: Any = None
+        self.module: DecisionModule | None = None
+        self.session: SessionDecision | None = None
+
+    def load(self, payload: dict[str, Any]) -> tuple[DecisionModule, SessionDecision | None]:
+        from .checkpoint import module_from_payload
+        from .session import episode_setup
+
+        key = pickle.dumps((payload["module"], payload.get("predictor")))
+        if self.module is None or key != self.key:
+            self.module = module_from_payload(payload)
+            self.session = episode_setup(self.module, self.cfg, threads=1)  # as the trainer's
+            self.key = key
+        else:
+            self.module.value.load_state_dict(payload["value_state"])
+        return self.module, self.session
+
+
 def _worker_block(
-    cfg: TrainConfig, envs: list, split: str, start: int, stop: int, payload: dict | None
+    cfg: TrainConfig,
+    envs: list,
+    modules: _Modules,
+    split: str,
+    start: int,
+    stop: int,
+    payload: dict | None,
+    epsilons: list[float] | None,
 ) -> list[EpisodeResult]:
     if payload is None:
         return run_block(cfg, envs, split, start, stop)
-    from .checkpoint import module_from_payload
-    from .session import episode_setup
-
-    module = module_from_payload(payload)
-    session = episode_setup(module, cfg, threads=1)  # as the trainer's module
-    return run_block(cfg, envs, split, start, stop, module=module, session=session)
+    module, session = modules.load(payload)
+    return run_block(
+        cfg, envs, split, start, stop, module=module, session=session, epsilons=epsilons
+    )
 
 
 def _serve() -> None:
-    """A worker's loop: the config, then ``(split, start, stop, payload)`` calls until stdin
-    ends."""
+    """A worker's loop: the config, then ``(split, start, stop, payload, epsilons)`` calls
+    until stdin ends."""
     import torch
 
     from .config import TrainConfig
@@ -187,13 +241,14 @@ def _serve() -> None:
     torch.set_num_threads(1)
     cfg = TrainConfig.from_dict(pickle.load(inp))
     envs = make_envs(cfg, cfg.parallel_envs)
+    modules = _Modules(cfg)
     while True:
         try:
             call = pickle.load(inp)
         except EOFError:
             return
         try:
-            answer: tuple[str, Any] = ("ok", _worker_block(cfg, envs, *call))
+            answer: tuple[str, Any] = ("ok", _worker_block(cfg, envs, modules, *call))
         except Exception as e:  # reported to the trainer, which raises it
             answer = ("error", f"{type(e).__name__}: {e}")
         pickle.dump(answer, out, protocol=pickle.HIGHEST_PROTOCOL)

@@ -245,7 +245,9 @@ def test_the_example_spec_parses():
     spec = load_spec(EXAMPLES / "table7.toml")
     assert spec.name == "table7" and len(spec.cells) == 21
     assert spec.cells[0].id == "lstm-rl-causal-circle-crossing-s0-fast"
-    assert spec.cells[0].config == TrainConfig(**PRESETS["fast"], state="causal", seed=0)
+    # the fast preset as the table's cells were run ([train] of the spec pins it)
+    as_run = {**PRESETS["fast"], "exploration_seeding": "run", "val_every": 500}
+    assert spec.cells[0].config == TrainConfig(**as_run, state="causal", seed=0)
 
 
 def test_the_table6_and_table8_specs_parse():

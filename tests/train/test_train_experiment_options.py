@@ -43,6 +43,8 @@ NEW_DEFAULTS = {
     "lstm_packing": False,
     "onnx_rollouts": False,
     "episode_workers": 1,
+    "exploration_seeding": "run",
+    "weight_average_episodes": 0,
 }
 #: The presets as they were before the experiment options existed (dumped from ``preset(name)
 #: .to_dict()`` then).
@@ -451,8 +453,9 @@ def test_the_fast_experiment_grid_changes_one_field_of_fast_per_row():
     kw = {"seeds": None, "states": None, "out": None, "jobs": None, "eval_cases": None}
     spec = parse_spec(tool.spec_data(path, **kw))
     assert len(spec.cells) == 9 * 2 * 3
-    # the grid keeps the padded LSTM kernel of its first cells (speed only: see the spec)
-    fast = preset("fast", lstm_packing=False)
+    # the grid keeps the padded LSTM kernel of its first cells (speed only: see the spec) and
+    # fast's exploration and validations as they were run ([train] of the spec)
+    fast = preset("fast", lstm_packing=False, exploration_seeding="run", val_every=500)
     for cell in spec.cells:
         expected = fast.replace(state=cell.state, seed=cell.seed, **FAST_EXPERIMENTS[cell.preset])
         assert cell.config == expected, cell.id

@@ -31,9 +31,16 @@ CFG = preset(
 def test_mix_presets_and_their_distribution():
     cfg = preset("mix")
     assert cfg.scenario == "mix" and cfg.scenario_mix == DEFAULT_MIX
-    # the fast preset's settings, 8000 episodes, epsilon over the first 800, anneal over 4000
+    # the fast preset's settings, 8000 episodes, epsilon over the first 800, anneal over 4000,
+    # exploration and validations as the mix runs were made
     assert cfg == preset(
-        "fast", rl_episodes=8000, epsilon_decay=0.1, rl_lr_anneal_episodes=4000, scenario="mix"
+        "fast",
+        rl_episodes=8000,
+        epsilon_decay=0.1,
+        rl_lr_anneal_episodes=4000,
+        scenario="mix",
+        exploration_seeding="run",
+        val_every=500,
     )
     assert math.isclose(sum(w for _n, w, _lo, _hi in DEFAULT_MIX), 1.1)
     assert ("open", 0.10, 0, 0) in DEFAULT_MIX  # empty space on its own

@@ -73,13 +73,15 @@ def test_resume_after_a_kill_between_target_refreshes(unbroken, tmp_path, monkey
 
 def test_a_run_with_the_fast_presets_options_resumes_as_unbroken(tmp_path, monkeypatch):
     # Adam (fused), the annealed rate, the packed LSTM, decisions in onnxruntime and episode
-    # workers: a resumed run still gives the log, weights and validation of an unbroken one
+    # workers running the RL groups too: a resumed run still gives the log, weights and
+    # validation of an unbroken one
     cfg = CFG.replace(
         optimizer="adam",
         rl_lr_final=0.1,
         lstm_packing=True,
         onnx_rollouts=True,
         episode_workers=2,
+        exploration_seeding="episode",
     )
     unbroken = (tmp_path / "unbroken", train(cfg, tmp_path / "unbroken"))
     run = tmp_path / "killed"
