@@ -779,4 +779,3 @@ def train(
         return summary
     finally:
         torch.set_num_threads(prev_threads)
-
