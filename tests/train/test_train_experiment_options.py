@@ -52,20 +52,37 @@ OLD_PRESETS = json.loads(
     (Path(__file__).parent / "data" / "presets_before_experiment_options.json").read_text()
 )
 #: sha256 of the smoke run's final weights and of its log (wall times left out), per torch CPU
-#: capability (its float kernels differ, so do the bits): AVX512 recorded on the reference
-#: machine before the options were added, AVX2 recorded in session 9 from the same code (whose
-#: AVX512 hashes still matched). torch 2.13.0+cpu.
+#: capability and CPU vendor (their float kernels differ, so do the bits): AVX512 on Intel
+#: recorded on the reference machine before the options were added, AVX2 on AMD recorded in
+#: session 9 from the same code (whose Intel AVX512 hashes still matched), AVX512 on AMD (an
+#: EPYC with AVX-512 but no AMX) recorded in session 21, where the code of session 19 and of
+#: session 21 gave the same hashes. torch 2.13.0+cpu.
 SMOKE_TORCH = "2.13.0+cpu"
 SMOKE_HASHES = {
-    "AVX512": (
+    ("AVX512", "GenuineIntel"): (
         "c8fd2b3c4db87424b2c38e8b366a2018fc3b5900036165688a150a3f86b509b9",
         "84579200c9804c8c48c4906c0b9e55c4173d6df732f551c3456b3ae6aac66a10",
     ),
-    "AVX2": (
+    ("AVX2", "AuthenticAMD"): (
         "32a8e63063fdbc85c18f2ccc4a70646c196d2761b9628ddb23758a66bade762c",
         "2cb8cf17709b4ede070e28eb012547a82b29a4e315f32cc2cf588f475f7ae210",
     ),
+    ("AVX512", "AuthenticAMD"): (
+        "c8097c601cc8dfe2fefb9604930d7e1fb77b97dff26eefecd6920b51bdfcba8b",
+        "c48c4a5938c3f267f32a1c72cfcdb6b48c1e7769ee222b854fcf09915b874dde",
+    ),
 }
+
+
+def _cpu_key() -> tuple[str, str]:
+    vendor = "unknown"
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("vendor_id"):
+                vendor = line.split(":", 1)[1].strip()
+                break
+    return torch.backends.cpu.get_cpu_capability(), vendor
 
 
 @pytest.mark.parametrize("name", sorted(OLD_PRESETS))
@@ -101,11 +118,11 @@ def _log_hash(run) -> str:
 def test_the_smoke_run_is_bit_for_bit_as_before(tmp_path):
     if torch.__version__ != SMOKE_TORCH:
         pytest.skip(f"the hashes were recorded with torch {SMOKE_TORCH}")
-    capability = torch.backends.cpu.get_cpu_capability()
-    if capability not in SMOKE_HASHES:
-        pytest.skip(f"no hashes recorded for CPU capability {capability}")
+    key = _cpu_key()
+    if key not in SMOKE_HASHES:
+        pytest.skip(f"no hashes recorded for CPU capability and vendor {key}")
     train(preset("smoke"), tmp_path)
-    assert (_weights_hash(tmp_path), _log_hash(tmp_path)) == SMOKE_HASHES[capability]
+    assert (_weights_hash(tmp_path), _log_hash(tmp_path)) == SMOKE_HASHES[key]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["module"]["reward"] == DEFAULT_REWARD.to_dict()  # no progress_kappa key
 
