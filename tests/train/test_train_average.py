@@ -110,3 +110,19 @@ def test_val_compare_pairs_the_average_with_the_last_weights(runs, tmp_path, cap
     assert "all runs" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         tool.main([str(plain), "--cases", "2"])  # no model-last.pt: not an averaged run
+
+
+def test_val_compare_versus_pairs_two_runs_of_a_seed(runs, tmp_path, capsys):
+    spec = importlib.util.spec_from_file_location("val_compare", ROOT / "tools/val_compare.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    (plain, _), (averaged, _) = runs
+    out = tmp_path / "v.json"
+    argv = [str(plain), "--versus", str(averaged), "--cases", "4", "--threads", "1"]
+    assert tool.main([*argv, "--json", str(out)]) == 0
+    (row,) = json.loads(out.read_text())["runs"]
+    assert row["models"] == {"run": str(plain / "model.pt"), "versus": str(averaged / "model.pt")}
+    assert row["success_change"]["n"] == 4
+    assert "versus" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        tool.main([str(plain), str(averaged), "--versus", str(averaged)])  # one per run
