@@ -76,27 +76,38 @@ def main(argv: Sequence[str] | None = None) -> int:
         hint = "a finished run with weight averaging?"
     else:
         if len(args.versus) != len(args.runs):
-            ap.error(f"--versus: expected {len(args.runs)} runs (one per run), got {len(args.versus)}")
+            ap.error(
+                f"--versus: expected {len(args.runs)} runs (one per run), got {len(args.versus)}"
+            )
         base, other = "run", "versus"
         pairs = [
             (run, {"run": run / MODEL_NAME, "versus": o / MODEL_NAME})
-            for run, o in zip(args.runs, args.versus)
+            for run, o in zip(args.runs, args.versus, strict=True)
         ]
         hint = "a finished run?"
     for run, models in pairs:
-        missing = [p for p in (run / SUMMARY_NAME, *models.values()) if not p.is_file()]
+        files = [run / SUMMARY_NAME, *models.values()]
+        if args.versus is not None:
+            files.append(models["versus"].parent / SUMMARY_NAME)
+        missing = [p for p in files if not p.is_file()]
         if missing:
             ap.error(f"{run}: no {', '.join(map(str, missing))} ({hint})")
-    if args.versus is not None:
-        for run, o in zip(args.runs, args.versus):
-            a, b = _config(run), _config(o) if (o / SUMMARY_NAME).is_file() else None
-            if b is not None and (a.seed, a.scenario) != (b.seed, b.scenario):
-                ap.error(f"--versus: {o} has seed/scenario {(b.seed, b.scenario)}, {run} {(a.seed, a.scenario)}")
+        if args.versus is not None:
+            a, b = _config(run), _config(models["versus"].parent)
+            if (a.seed, a.scenario) != (b.seed, b.scenario):
+                ap.error(
+                    f"--versus: expected seed {a.seed} and scenario {a.scenario!r} (as {run}), "
+                    f"got {b.seed} and {b.scenario!r}"
+                )
     rows, pooled = [], {base: [], other: []}
     print(f"{'run':48s} {base:>7s} {other:>8s}  change [95% CI]")
     for run, models in pairs:
         got = {k: outcomes(run, f, args.cases, args.threads) for k, f in models.items()}
-        row = {"run": str(run), "models": {k: str(f) for k, f in models.items()}, "cases": args.cases}
+        row = {
+            "run": str(run),
+            "models": {k: str(f) for k, f in models.items()},
+            "cases": args.cases,
+        }
         for k, out in got.items():
             for o in ("success", "collision", "timeout"):
                 row[f"{k}_{o}_rate"] = sum(x == o for x in out) / len(out)
