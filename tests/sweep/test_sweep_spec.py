@@ -246,7 +246,14 @@ def test_the_example_spec_parses():
     assert spec.name == "table7" and len(spec.cells) == 21
     assert spec.cells[0].id == "lstm-rl-causal-circle-crossing-s0-fast"
     # the fast preset as the table's cells were run ([train] of the spec pins it)
-    as_run = {**PRESETS["fast"], "exploration_seeding": "run", "val_every": 500}
+    as_run = {
+        **PRESETS["fast"],
+        "exploration_seeding": "run",
+        "val_every": 500,
+        "rl_episodes": 2500,
+        "epsilon_decay": 0.32,
+        "rl_lr_anneal_episodes": 0,
+    }
     assert spec.cells[0].config == TrainConfig(**as_run, state="causal", seed=0)
 
 

@@ -472,7 +472,15 @@ def test_the_fast_experiment_grid_changes_one_field_of_fast_per_row():
     assert len(spec.cells) == 9 * 2 * 3
     # the grid keeps the padded LSTM kernel of its first cells (speed only: see the spec) and
     # fast's exploration and validations as they were run ([train] of the spec)
-    fast = preset("fast", lstm_packing=False, exploration_seeding="run", val_every=500)
+    fast = preset(
+        "fast",
+        lstm_packing=False,
+        exploration_seeding="run",
+        val_every=500,
+        rl_episodes=2500,
+        epsilon_decay=0.32,
+        rl_lr_anneal_episodes=0,
+    )
     for cell in spec.cells:
         expected = fast.replace(state=cell.state, seed=cell.seed, **FAST_EXPERIMENTS[cell.preset])
         assert cell.config == expected, cell.id
