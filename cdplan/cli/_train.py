@@ -53,10 +53,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=DEFAULT_PRESET,
         choices=list(PRESETS),
         help="fast: minutes, 3500 episodes with Adam, 12 SGD batches per episode, stored "
-        "timeouts and a learning rate annealed over 2500 of them (docs/training.md); paper: N_e 2000 (section "
-        "6.1, Algorithm 1); long: paper continued to 4000 episodes; crowdnav: 10000 episodes; "
-        "smoke: seconds; mix: fast's settings with 8000 episodes on the scenario mix; mix-smoke: smoke "
-        "on a small mix "
+        "timeouts and a learning rate annealed over 2500 of them (docs/training.md); paper: "
+        "N_e 2000 (section 6.1, Algorithm 1); long: paper continued to 4000 episodes; "
+        "crowdnav: 10000 episodes; smoke: seconds; mix: fast's settings with 8000 episodes on "
+        "the scenario mix; mix-smoke: smoke on a small mix "
         f"(default: {DEFAULT_PRESET})",
     )
     p.add_argument("--out", required=True, help="run directory (created; e.g. runs/NAME)")
