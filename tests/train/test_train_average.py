@@ -98,10 +98,15 @@ def test_a_negative_time_constant_is_rejected():
         TrainConfig(weight_average_episodes=-1)
 
 
-def test_val_compare_pairs_the_average_with_the_last_weights(runs, tmp_path, capsys):
+def _val_compare_tool():
     spec = importlib.util.spec_from_file_location("val_compare", ROOT / "tools/val_compare.py")
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
+    return tool
+
+
+def test_val_compare_pairs_the_average_with_the_last_weights(runs, tmp_path, capsys):
+    tool = _val_compare_tool()
     (plain, _), (averaged, _) = runs
     out = tmp_path / "c.json"
     assert tool.main([str(averaged), "--cases", "4", "--threads", "1", "--json", str(out)]) == 0
@@ -113,9 +118,7 @@ def test_val_compare_pairs_the_average_with_the_last_weights(runs, tmp_path, cap
 
 
 def test_val_compare_versus_pairs_two_runs_of_a_seed(runs, tmp_path, capsys):
-    spec = importlib.util.spec_from_file_location("val_compare", ROOT / "tools/val_compare.py")
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = _val_compare_tool()
     (plain, _), (averaged, _) = runs
     out = tmp_path / "v.json"
     argv = [str(plain), "--versus", str(averaged), "--cases", "4", "--threads", "1"]
