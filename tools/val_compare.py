@@ -86,14 +86,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         ]
         hint = "a finished run?"
     for run, models in pairs:
-        files = [run / SUMMARY_NAME, *models.values()]
-        if args.versus is not None:
-            files.append(models["versus"].parent / SUMMARY_NAME)
+        dirs = {run, *(m.parent for m in models.values())}
+        files = [*(d / SUMMARY_NAME for d in sorted(dirs)), *models.values()]
         missing = [p for p in files if not p.is_file()]
         if missing:
             ap.error(f"{run}: no {', '.join(map(str, missing))} ({hint})")
-        if args.versus is not None:
-            a, b = _config(run), _config(models["versus"].parent)
+        a = _config(run)
+        for d in dirs - {run}:
+            b = _config(d)
             if (a.seed, a.scenario) != (b.seed, b.scenario):
                 ap.error(
                     f"--versus: expected seed {a.seed} and scenario {a.scenario!r} (as {run}), "

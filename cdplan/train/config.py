@@ -6,12 +6,11 @@ its options from them (:mod:`cdplan.cli._dataclass_args`). Torch-free (standard 
 :mod:`cdplan.runtime` only), so ``cdplan train --help`` and argument errors never import torch.
 Presets: ``fast`` (the default, minutes: 3500 episodes with Adam, 12 SGD batches per episode,
 stored timeouts, a learning rate annealed over 2500 episodes and held for the last 1000, and
-per-episode exploration streams), ``paper``
-(N_e = 2000, section 6.1 values), ``long`` (``paper`` continued to 4000 episodes, same
-exploration schedule), ``crowdnav`` (CrowdNav's 10000-episode schedule and 3000-episode
-imitation), ``smoke`` (seconds, for tests and CI); ``mix`` (``fast``'s settings with 8000
-episodes on the scenario mix :data:`DEFAULT_MIX`) and ``mix-smoke`` (``smoke`` on
-:data:`SMOKE_MIX`).
+per-episode exploration streams), ``paper`` (N_e = 2000, section 6.1 values), ``long``
+(``paper`` continued to 4000 episodes, same exploration schedule), ``crowdnav`` (CrowdNav's
+10000-episode schedule and 3000-episode imitation), ``smoke`` (seconds, for tests and CI);
+``mix`` (``fast``'s settings with 8000 episodes on the scenario mix :data:`DEFAULT_MIX`) and
+``mix-smoke`` (``smoke`` on :data:`SMOKE_MIX`).
 """
 
 from __future__ import annotations
@@ -508,10 +507,10 @@ PRESETS: dict[str, dict[str, Any]] = {
     # epsilon over the same first 800 episodes, timed-out episodes stored, the learning rate
     # annealed to a tenth over 2500 episodes and held there for the last 1000 (session 21: the
     # 2500-episode fast extended to 3500, screened on seeds 3-5), and the LSTM's padding steps
-    # skipped (speed only); each RL episode
-    # explores from its own stream, so each group's episodes run over the two processes, and
-    # one validation mid-run (every 1250 episodes) instead of four. Every deviation from
-    # Algorithm 1 is in docs/design-decisions.md, "The fast preset".
+    # skipped (speed only); each RL episode explores from its own stream, so each group's
+    # episodes run over the two processes, and one validation mid-run (every 1250 episodes)
+    # instead of four. Every deviation from Algorithm 1 is in docs/design-decisions.md, "The
+    # fast preset".
     "fast": {
         "optimizer": "adam",
         "rl_episodes": 3500,
