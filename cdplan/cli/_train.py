@@ -52,7 +52,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--preset",
         default=DEFAULT_PRESET,
         choices=list(PRESETS),
-        help="fast: minutes, 3500 episodes with Adam, 12 SGD batches per episode, stored "
+        help="fast: minutes, 4500 episodes with Adam, 12 SGD batches per episode, stored "
         "timeouts and a learning rate annealed over 2500 of them (docs/training.md); paper: "
         "N_e 2000 (section 6.1, Algorithm 1); long: paper continued to 4000 episodes; "
         "crowdnav: 10000 episodes; smoke: seconds; mix: fast's settings with 8000 episodes on "

@@ -4,8 +4,8 @@ Every field's ``metadata["help"]`` is its documentation (units included) and
 ``metadata["choices"]`` its allowed values where it has a fixed set; ``cdplan train`` generates
 its options from them (:mod:`cdplan.cli._dataclass_args`). Torch-free (standard library and
 :mod:`cdplan.runtime` only), so ``cdplan train --help`` and argument errors never import torch.
-Presets: ``fast`` (the default, minutes: 3500 episodes with Adam, 12 SGD batches per episode,
-stored timeouts, a learning rate annealed over 2500 episodes and held for the last 1000, and
+Presets: ``fast`` (the default, minutes: 4500 episodes with Adam, 12 SGD batches per episode,
+stored timeouts, a learning rate annealed over 2500 episodes and held for the last 2000, and
 per-episode exploration streams), ``paper`` (N_e = 2000, section 6.1 values), ``long``
 (``paper`` continued to 4000 episodes, same exploration schedule), ``crowdnav`` (CrowdNav's
 10000-episode schedule and 3000-episode imitation), ``smoke`` (seconds, for tests and CI);
@@ -503,18 +503,18 @@ class TrainConfig:
 
 PRESETS: dict[str, dict[str, Any]] = {
     # Minutes, the default of `cdplan train` (docs/training.md, "The fast preset"): Adam, 12
-    # SGD batches per episode instead of 100 (3500 x 12 = 42 000 SGD steps, paper 200 000),
+    # SGD batches per episode instead of 100 (4500 x 12 = 54 000 SGD steps, paper 200 000),
     # epsilon over the same first 800 episodes, timed-out episodes stored, the learning rate
-    # annealed to a tenth over 2500 episodes and held there for the last 1000 (session 21: the
-    # 2500-episode fast extended to 3500, screened on seeds 3-5), and the LSTM's padding steps
-    # skipped (speed only); each RL episode explores from its own stream, so each group's
-    # episodes run over the two processes, and one validation mid-run (every 1250 episodes)
-    # instead of four. Every deviation from Algorithm 1 is in docs/design-decisions.md, "The
-    # fast preset".
+    # annealed to a tenth over 2500 episodes and held there for the last 2000 (sessions
+    # 21-22: the 2500-episode fast extended to 3500 and 4500, screened on seeds 3-8), and the
+    # LSTM's padding steps skipped (speed only); each RL episode explores from its own stream,
+    # so each group's episodes run over the two processes, and one validation mid-run (every
+    # 1250 episodes) instead of four. Every deviation from Algorithm 1 is in
+    # docs/design-decisions.md, "The fast preset".
     "fast": {
         "optimizer": "adam",
-        "rl_episodes": 3500,
-        "epsilon_decay": 800 / 3500,
+        "rl_episodes": 4500,
+        "epsilon_decay": 800 / 4500,
         "batches_per_episode": 12,
         "timeout_episodes": "store",
         "rl_lr_final": 0.1,

@@ -1,0 +1,57 @@
+"""Snapshot selection, screened on training seeds 3-5 (session 22; docs/training.md,
+"Picking a late snapshot: screened, not kept").
+
+Each 3500-episode ``fast`` run of the N_e screen (``results/fast-n3500-screen``) has three
+snapshots of one run: episode 2500 (the source run), 3000 and 3500 (its extensions). Each plays
+500 *selection* cases, split 'train' case indices 1 000 000 .. 1 000 499 of the run's seed (never
+played in training, which uses indices below 4500), and the run's first 500 validation cases.
+A selection rule would deliver the snapshot with the best selection success; this measures
+what that would give on validation, against the last snapshot.
+
+    python results/fast-selection-screen/screen.py RUNS_DIR   # e.g. runs/screen-n
+"""
+
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+from cdplan.files import atomic_write_json
+from cdplan.train.checkpoint import load_decision_module
+from cdplan.train.config import TrainConfig
+from cdplan.train.rollout import make_envs
+from cdplan.train.session import episode_setup
+from cdplan.train.workers import run_block
+
+SELECTION_START = 1_000_000
+CASES = 500
+
+
+def success(run: Path, split: str, start: int) -> float:
+    cfg = TrainConfig.from_dict(json.loads((run / "summary.json").read_text())["config"])
+    module = load_decision_module(run / "model.pt")
+    session = episode_setup(module, cfg, threads=2)
+    envs = make_envs(cfg, cfg.parallel_envs)
+    results = run_block(cfg, envs, split, start, start + CASES, module=module, session=session)
+    return sum(r.outcome == "success" for r in results) / CASES
+
+
+def main() -> None:
+    root = Path(sys.argv[1])
+    torch.set_num_threads(2)
+    rows = {}
+    for state in ("causal", "noncausal"):
+        for seed in (3, 4, 5):
+            for episodes, suffix in ((2500, ""), (3000, "-3000"), (3500, "-3500")):
+                run = root / f"{state}-s{seed}{suffix}"
+                rows[f"{state}-s{seed}-{episodes}"] = {
+                    "selection": success(run, "train", SELECTION_START),
+                    "val": success(run, "val", 0),
+                }
+                print(f"{state}-s{seed}-{episodes}", rows[f"{state}-s{seed}-{episodes}"])
+    atomic_write_json(Path(__file__).with_name("rates.json"), rows, sort_keys=True)
+
+
+if __name__ == "__main__":
+    main()
