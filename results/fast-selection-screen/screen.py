@@ -29,6 +29,7 @@ CASES = 500
 
 
 def success(run: Path, split: str, start: int) -> float:
+    """Success rate of ``run``'s model.pt on cases ``start .. start + CASES - 1`` of ``split``."""
     cfg = TrainConfig.from_dict(json.loads((run / "summary.json").read_text())["config"])
     module = load_decision_module(run / "model.pt")
     session = episode_setup(module, cfg, threads=2)
@@ -38,6 +39,7 @@ def success(run: Path, split: str, start: int) -> float:
 
 
 def main() -> None:
+    """Both rates of every snapshot of the runs under ``sys.argv[1]``, into rates.json."""
     root = Path(sys.argv[1])
     torch.set_num_threads(2)
     rows = {}
