@@ -41,13 +41,16 @@ def _config(run: Path) -> TrainConfig:
     return TrainConfig.from_dict(json.loads((run / SUMMARY_NAME).read_text())["config"])
 
 
-def outcomes(run: Path, model: Path, cases: int, threads: int) -> list[str]:
-    """Outcome per validation case ``0 .. cases - 1`` of ``run``'s seed for the model file."""
+def outcomes(
+    run: Path, model: Path, cases: int, threads: int, *, split: str = "val", start: int = 0
+) -> list[str]:
+    """Outcome per case ``start .. start + cases - 1`` of ``split`` (the validation cases by
+    default) of ``run``'s seed for the model file."""
     cfg = _config(run)
     module = load_decision_module(model)
     session = episode_setup(module, cfg, threads=threads)
     envs = make_envs(cfg, cfg.parallel_envs)
-    results = run_block(cfg, envs, "val", 0, cases, module=module, session=session)
+    results = run_block(cfg, envs, split, start, start + cases, module=module, session=session)
     return [r.outcome for r in sorted(results, key=lambda r: r.case_index)]
 
 

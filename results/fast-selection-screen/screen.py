@@ -11,31 +11,31 @@ what that would give on validation, against the last snapshot.
     python results/fast-selection-screen/screen.py RUNS_DIR   # e.g. runs/screen-n
 """
 
-import json
+import importlib.util
 import sys
 from pathlib import Path
 
 import torch
 
 from cdplan.files import atomic_write_json
-from cdplan.train.checkpoint import load_decision_module
-from cdplan.train.config import TrainConfig
-from cdplan.train.rollout import make_envs
-from cdplan.train.session import episode_setup
-from cdplan.train.workers import run_block
 
 SELECTION_START = 1_000_000
 CASES = 500
+_TOOL = Path(__file__).resolve().parents[2] / "tools" / "val_compare.py"
+
+
+def _val_compare():
+    spec = importlib.util.spec_from_file_location("val_compare", _TOOL)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    return tool
 
 
 def success(run: Path, split: str, start: int) -> float:
-    """Success rate of ``run``'s model.pt on cases ``start .. start + CASES - 1`` of ``split``."""
-    cfg = TrainConfig.from_dict(json.loads((run / "summary.json").read_text())["config"])
-    module = load_decision_module(run / "model.pt")
-    session = episode_setup(module, cfg, threads=2)
-    envs = make_envs(cfg, cfg.parallel_envs)
-    results = run_block(cfg, envs, split, start, start + CASES, module=module, session=session)
-    return sum(r.outcome == "success" for r in results) / CASES
+    """Success rate of ``run``'s model.pt on cases ``start .. start + CASES - 1`` of ``split``
+    (``tools/val_compare.py``'s greedy episodes)."""
+    out = _val_compare().outcomes(run, run / "model.pt", CASES, 2, split=split, start=start)
+    return sum(o == "success" for o in out) / CASES
 
 
 def main() -> None:
